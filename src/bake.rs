@@ -1,0 +1,307 @@
+//! The in-memory bake: options, and the pipeline from an environment to its products.
+//! Only the products asked for are computed; the skybox chain is made once and feeds
+//! the specular filter, and the dim chain feeds both specular and irradiance.
+
+use crate::bright::{self, BrightSet};
+use crate::cube::{Cube, SeamlessChain};
+use crate::error::{Error, Result};
+use crate::input::{Environment, NonFinitePolicy};
+use crate::products::{irradiance, lut, sh9, skybox, specular};
+use crate::{GeometryTerm, OutputFormat, Precision, Products, Quality};
+use std::time::Instant;
+
+/// Every option of a bake; bake.json records them all.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Options {
+    /// What to bake.
+    #[serde(serialize_with = "ser_products")]
+    pub products: Products,
+    /// Which files to write.
+    pub format: OutputFormat,
+    /// KTX2 texel precision (EXR is always 32-bit float).
+    pub precision: Precision,
+    /// Face width of the skybox and of specular level 0.
+    pub size: usize,
+    /// Number of specular levels (`0`: down to 8 px, at least 1).
+    pub specular_levels: usize,
+    /// Sample-count preset.
+    pub quality: Quality,
+    /// Explicit samples per specular level (overrides `quality`; level 0 ignores it).
+    pub samples: Option<Vec<u32>>,
+    /// Added to every sample's source mip level (filtered importance sampling).
+    pub lod_bias: f32,
+    /// A source pixel is integrated exactly when its luminance exceeds this many times the
+    /// mean (0 disables the bright set).
+    pub bright_factor: f64,
+    /// Face width of the irradiance cube.
+    pub irradiance_size: usize,
+    /// LUT width and height.
+    pub lut_size: usize,
+    /// Samples per LUT texel.
+    pub lut_samples: u32,
+    /// The LUT's geometry term.
+    pub geometry: GeometryTerm,
+    /// NaN/Inf input policy.
+    pub nonfinite: NonFinitePolicy,
+    /// Worker threads (`None`: all cores). The output does not depend on it.
+    #[serde(skip)]
+    pub threads: Option<usize>,
+}
+
+fn ser_products<S: serde::Serializer>(p: &Products, s: S) -> std::result::Result<S::Ok, S::Error> {
+    use serde::Serialize;
+    p.names().serialize(s)
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            products: Products::ALL,
+            format: OutputFormat::Ktx2,
+            precision: Precision::Half,
+            size: 256,
+            specular_levels: 0,
+            quality: Quality::Default,
+            samples: None,
+            lod_bias: 0.0,
+            bright_factor: bright::DEFAULT_FACTOR,
+            irradiance_size: 32,
+            lut_size: 128,
+            lut_samples: 512,
+            geometry: GeometryTerm::SmithGgxCorrelated,
+            nonfinite: NonFinitePolicy::Refuse,
+            threads: None,
+        }
+    }
+}
+
+/// Default samples per texel of a specular level `size` wide: fewer where there are many
+/// texels, more where the lobe is wide and the level small.
+pub fn default_samples(size: usize, quality: Quality) -> u32 {
+    let base = match size {
+        s if s >= 128 => 256,
+        64 => 512,
+        32 => 1024,
+        _ => 2048,
+    };
+    match quality {
+        Quality::Draft => base / 4,
+        Quality::Default => base,
+        Quality::High => base * 4,
+    }
+}
+
+impl Options {
+    /// Checks ranges; the error says which option and why.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Option(m));
+        if self.size == 0 || self.size > 8192 {
+            return bad(format!("--size {} is outside 1..=8192", self.size));
+        }
+        if self.irradiance_size == 0 || self.irradiance_size > 1024 {
+            return bad(format!(
+                "--irradiance-size {} is outside 1..=1024",
+                self.irradiance_size
+            ));
+        }
+        if self.lut_size == 0 || self.lut_size > 4096 {
+            return bad(format!("--lut-size {} is outside 1..=4096", self.lut_size));
+        }
+        if self.lut_samples == 0 {
+            return bad("--lut-samples must be at least 1".into());
+        }
+        let max_levels = self.size.ilog2() as usize + 1;
+        if self.specular_levels > max_levels {
+            return bad(format!(
+                "--levels {} is more than a {}-px face has ({max_levels})",
+                self.specular_levels, self.size
+            ));
+        }
+        if let Some(s) = &self.samples {
+            if s.len() != self.specular_plan().len() {
+                return bad(format!(
+                    "--samples lists {} counts but the chain has {} levels",
+                    s.len(),
+                    self.specular_plan().len()
+                ));
+            }
+        }
+        if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
+            return bad("--lod-bias and --bright-factor must be finite".into());
+        }
+        Ok(())
+    }
+
+    /// The specular chain: size, roughness (linear `k / (levels - 1)`) and samples per level.
+    pub fn specular_plan(&self) -> Vec<specular::LevelPlan> {
+        let levels = if self.specular_levels > 0 {
+            self.specular_levels
+        } else {
+            // Down to 8 px (or the face size if smaller).
+            let smallest = 8.min(self.size);
+            (self.size / smallest).ilog2() as usize + 1
+        };
+        (0..levels)
+            .map(|k| {
+                let size = (self.size >> k).max(1);
+                let roughness = specular::linear_roughness(k, levels);
+                let samples = if k == 0 {
+                    0
+                } else if let Some(s) = self.samples.as_ref().and_then(|s| s.get(k)) {
+                    *s
+                } else {
+                    default_samples(size, self.quality)
+                };
+                specular::LevelPlan {
+                    size,
+                    roughness,
+                    samples,
+                }
+            })
+            .collect()
+    }
+}
+
+/// Wall time of each step, in milliseconds.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Timings {
+    /// Bright-set selection and the resample onto the cube, with both mip chains.
+    pub resample_ms: f64,
+    /// The specular chain.
+    pub specular_ms: f64,
+    /// The irradiance cube.
+    pub irradiance_ms: f64,
+    /// The SH9 projection.
+    pub sh9_ms: f64,
+    /// The BRDF LUT.
+    pub lut_ms: f64,
+}
+
+/// Everything a bake computed, before encoding.
+pub struct Baked {
+    /// The skybox chain (finest first), when asked for or needed.
+    pub skybox: Option<Vec<Cube>>,
+    /// The specular chain and its plan.
+    pub specular: Option<(Vec<specular::LevelPlan>, Vec<Cube>)>,
+    /// The irradiance cube.
+    pub irradiance: Option<Cube>,
+    /// SH9 coefficients.
+    pub sh9: Option<sh9::Sh9>,
+    /// The BRDF LUT.
+    pub lut: Option<lut::Lut>,
+    /// The bright set the filters integrated exactly.
+    pub bright: Option<BrightSet>,
+    /// Time per step.
+    pub timings: Timings,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Runs `f` on a pool of `threads` workers (or the global pool).
+pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> T {
+    match threads {
+        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(f),
+            Err(_) => f(),
+        },
+        None => f(),
+    }
+}
+
+/// Bakes the products `opts` asks for from `env` (already validated).
+pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
+    opts.validate()?;
+    with_threads(opts.threads, || bake_inner(env, opts))
+}
+
+fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
+    let p = opts.products;
+    let mut timings = Timings::default();
+    let needs_cube = p.contains(Products::SKYBOX)
+        || p.contains(Products::SPECULAR)
+        || p.contains(Products::IRRADIANCE);
+
+    let t = Instant::now();
+    let (bright, skybox, dim) = if needs_cube {
+        let bright = if opts.bright_factor > 0.0 {
+            BrightSet::select(env, opts.bright_factor, bright::DEFAULT_MAX)
+        } else {
+            BrightSet::none(env)
+        };
+        let r = skybox::resample(env, &bright, opts.size);
+        let skybox_chain = r.skybox.mip_chain();
+        let dim_chain = r.dim.mip_chain();
+        (Some(bright), Some(skybox_chain), Some(dim_chain))
+    } else {
+        (None, None, None)
+    };
+    timings.resample_ms = ms(t);
+
+    let mut specular = None;
+    if p.contains(Products::SPECULAR) {
+        let t = Instant::now();
+        let plan = opts.specular_plan();
+        let (sky, dim, bright) = (
+            skybox.as_ref().expect("cube made"),
+            dim.as_ref().expect("cube made"),
+            bright.as_ref().expect("cube made"),
+        );
+        let lookup = SeamlessChain::new(dim);
+        let chain = specular::prefilter(
+            &plan,
+            sky,
+            &lookup,
+            bright,
+            (env.width, env.height),
+            opts.lod_bias,
+        );
+        specular = Some((plan, chain));
+        timings.specular_ms = ms(t);
+    }
+
+    let mut irr = None;
+    if p.contains(Products::IRRADIANCE) {
+        let t = Instant::now();
+        irr = Some(irradiance::convolve(
+            opts.irradiance_size,
+            dim.as_ref().expect("cube made"),
+            bright.as_ref().expect("cube made"),
+        ));
+        timings.irradiance_ms = ms(t);
+    }
+
+    let mut sh = None;
+    if p.contains(Products::SH9) {
+        let t = Instant::now();
+        sh = Some(sh9::project(env));
+        timings.sh9_ms = ms(t);
+    }
+
+    let mut lut_out = None;
+    if p.contains(Products::BRDF_LUT) {
+        let t = Instant::now();
+        lut_out = Some(lut::bake(
+            opts.lut_size,
+            opts.lut_size,
+            opts.lut_samples,
+            opts.geometry,
+        ));
+        timings.lut_ms = ms(t);
+    }
+
+    Ok(Baked {
+        skybox: if p.contains(Products::SKYBOX) {
+            skybox
+        } else {
+            None
+        },
+        specular,
+        irradiance: irr,
+        sh9: sh,
+        lut: lut_out,
+        bright,
+        timings,
+    })
+}

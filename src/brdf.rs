@@ -1,0 +1,96 @@
+//! The microfacet pieces: GGX `D`, both geometry terms, the Fresnel weight, and the
+//! normaliser of the split-sum specular kernel. `alpha` is GGX alpha (roughness squared).
+
+use std::f64::consts::PI;
+
+/// Smallest alpha used anywhere GGX would otherwise divide by zero.
+pub const ALPHA_MIN: f64 = 1e-4;
+
+/// GGX normal distribution `D` for `cos(n, h) = nh`.
+#[inline]
+pub fn d_ggx(nh: f64, alpha: f64) -> f64 {
+    let a2 = (alpha * alpha).max(ALPHA_MIN * ALPHA_MIN);
+    let t = nh * nh * (a2 - 1.0) + 1.0;
+    a2 / (PI * t * t)
+}
+
+/// The split-sum specular kernel `D(h) * max(n.l, 0)` with `n = v`, as a function of `c = n.l`.
+/// With `n = v`, `(n.h)^2 = (1 + c) / 2`.
+#[inline]
+pub fn specular_kernel(c: f32, alpha: f32) -> f32 {
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let a2 = (alpha * alpha).max((ALPHA_MIN * ALPHA_MIN) as f32);
+    let t = 0.5 * (1.0 + c) * (a2 - 1.0) + 1.0;
+    a2 / (std::f32::consts::PI * t * t) * c
+}
+
+/// `∫ D(h) max(n.l, 0) dl` over the sphere for `n = v` (4 at alpha 0, 1 at alpha 1).
+///
+/// Substituting the GGX CDF `cos²θh = (1-u)/(1+(α²-1)u)` makes it `4 ∫ (2cos²θh - 1)⁺ du`,
+/// a smooth integral evaluated with composite Simpson in f64.
+pub fn specular_kernel_norm(alpha: f64) -> f64 {
+    let a2 = (alpha * alpha).max(ALPHA_MIN * ALPHA_MIN);
+    let b = a2 - 1.0;
+    let upper = 1.0 / (1.0 + a2); // where n.l reaches 0
+    let f = |u: f64| 2.0 * (1.0 - u) / (1.0 + b * u) - 1.0;
+    let n = 1 << 16;
+    let h = upper / n as f64;
+    let mut s = f(0.0) + f(upper).max(0.0);
+    for i in 1..n {
+        s += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    4.0 * s * h / 3.0
+}
+
+/// Height-correlated Smith visibility `G2 / (4 n.v n.l)` (Heitz 2014).
+#[inline]
+pub fn v_smith_correlated(nv: f64, nl: f64, alpha: f64) -> f64 {
+    let a2 = (alpha * alpha).max(ALPHA_MIN * ALPHA_MIN);
+    let gv = nl * (nv * nv * (1.0 - a2) + a2).sqrt();
+    let gl = nv * (nl * nl * (1.0 - a2) + a2).sqrt();
+    0.5 / (gv + gl)
+}
+
+/// Separable Schlick-GGX geometry term `G1(v) G1(l)` with `k = alpha / 2` (Karis 2013).
+#[inline]
+pub fn g_schlick(nv: f64, nl: f64, alpha: f64) -> f64 {
+    let k = alpha.max(ALPHA_MIN) / 2.0;
+    let g1 = |x: f64| x / (x * (1.0 - k) + k);
+    g1(nv) * g1(nl)
+}
+
+/// Schlick's Fresnel weight `(1 - v.h)^5`.
+#[inline]
+pub fn fresnel_weight(vh: f64) -> f64 {
+    (1.0 - vh).clamp(0.0, 1.0).powi(5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_norm_is_one_for_a_lambert_like_lobe_and_four_for_a_mirror() {
+        assert!((specular_kernel_norm(1.0) - 1.0).abs() < 1e-9);
+        assert!((specular_kernel_norm(1e-4) - 4.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn kernel_norm_matches_a_direct_quadrature_over_n_dot_l() {
+        // ∫ K dl = 2π ∫_0^1 K(c) dc, integrated on a fine grid independent of the substitution.
+        for alpha in [0.04, 0.16, 0.36, 0.64] {
+            let n = 2_000_000;
+            let mut s = 0.0;
+            for i in 0..n {
+                let c = (i as f64 + 0.5) / n as f64;
+                let nh = ((1.0 + c) / 2.0).sqrt();
+                s += d_ggx(nh, alpha) * c;
+            }
+            let direct = 2.0 * PI * s / n as f64;
+            let w = specular_kernel_norm(alpha);
+            assert!((direct - w).abs() / w < 1e-4, "alpha {alpha}: {direct} vs {w}");
+        }
+    }
+}

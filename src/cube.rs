@@ -1,0 +1,304 @@
+//! Cubemaps as CONVENTIONS.md lays them out: texel <-> direction, exact solid angles,
+//! solid-angle-weighted mip chains and seamless trilinear lookups.
+
+use glam::Vec3;
+
+/// Number of faces, in the order `+X, -X, +Y, -Y, +Z, -Z`.
+pub const FACES: usize = 6;
+
+/// Linear RGB radiance of one texel.
+pub type Rgb = [f32; 3];
+
+/// Point `(sc, tc)` of a face in `[-1, 1]^2`, as an unnormalised direction.
+#[inline]
+pub fn face_point(face: usize, sc: f32, tc: f32) -> Vec3 {
+    match face {
+        0 => Vec3::new(1.0, -tc, -sc),
+        1 => Vec3::new(-1.0, -tc, sc),
+        2 => Vec3::new(sc, 1.0, tc),
+        3 => Vec3::new(sc, -1.0, -tc),
+        4 => Vec3::new(sc, -tc, 1.0),
+        _ => Vec3::new(-sc, -tc, -1.0),
+    }
+}
+
+/// Face coordinate of the centre of texel `i` of a face `n` texels wide.
+#[inline]
+pub fn texel_coord(n: usize, i: usize) -> f32 {
+    2.0 * (i as f32 + 0.5) / n as f32 - 1.0
+}
+
+/// Unit direction of the centre of texel `(col, row)` of `face`.
+#[inline]
+pub fn texel_dir(face: usize, n: usize, col: usize, row: usize) -> Vec3 {
+    face_point(face, texel_coord(n, col), texel_coord(n, row)).normalize()
+}
+
+/// Face and face coordinates `(sc, tc)` of a (non-zero) direction; ties go to X, then Y.
+#[inline]
+pub fn dir_to_face(d: Vec3) -> (usize, f32, f32) {
+    let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
+    if ax >= ay && ax >= az {
+        if d.x > 0.0 {
+            (0, -d.z / ax, -d.y / ax)
+        } else {
+            (1, d.z / ax, -d.y / ax)
+        }
+    } else if ay >= az {
+        if d.y > 0.0 {
+            (2, d.x / ay, d.z / ay)
+        } else {
+            (3, d.x / ay, -d.z / ay)
+        }
+    } else if d.z > 0.0 {
+        (4, d.x / az, -d.y / az)
+    } else {
+        (5, -d.x / az, -d.y / az)
+    }
+}
+
+/// Index into a face `n` wide of face coordinate `c` (clamped to the face).
+#[inline]
+pub fn coord_to_texel(n: usize, c: f32) -> usize {
+    (((c + 1.0) * 0.5 * n as f32) as isize).clamp(0, n as isize - 1) as usize
+}
+
+/// Index in [`Cube::data`] of the texel that direction `d` falls in.
+#[inline]
+pub fn dir_to_index(n: usize, d: Vec3) -> usize {
+    let (f, sc, tc) = dir_to_face(d);
+    (f * n + coord_to_texel(n, tc)) * n + coord_to_texel(n, sc)
+}
+
+#[inline]
+fn area_element(x: f64, y: f64) -> f64 {
+    (x * y).atan2((x * x + y * y + 1.0).sqrt())
+}
+
+/// Exact solid angle of texel `(col, row)` of a face `n` wide (the same on every face).
+pub fn texel_solid_angle(n: usize, col: usize, row: usize) -> f64 {
+    let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
+    let (x0, x1, y0, y1) = (c(col), c(col + 1), c(row), c(row + 1));
+    (area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1))
+        .abs()
+}
+
+/// Solid angles of every texel of one face, row-major (shared by all six faces).
+pub fn face_solid_angles(n: usize) -> Vec<f64> {
+    (0..n * n)
+        .map(|i| texel_solid_angle(n, i % n, i / n))
+        .collect()
+}
+
+/// One cube level: six `size x size` faces of RGB, face-major, rows top to bottom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cube {
+    /// Face width and height in texels.
+    pub size: usize,
+    /// `6 * size * size` texels: index `(face * size + row) * size + col`.
+    pub data: Vec<Rgb>,
+}
+
+impl Cube {
+    /// A cube whose every texel is `value`.
+    pub fn filled(size: usize, value: Rgb) -> Self {
+        Cube {
+            size,
+            data: vec![value; FACES * size * size],
+        }
+    }
+
+    /// Builds a cube by evaluating `f(face, col, row)` for every texel, in parallel.
+    pub fn from_fn(size: usize, f: impl Fn(usize, usize, usize) -> Rgb + Sync) -> Self {
+        use rayon::prelude::*;
+        let data = (0..FACES * size * size)
+            .into_par_iter()
+            .map(|i| {
+                let (face, rem) = (i / (size * size), i % (size * size));
+                f(face, rem % size, rem / size)
+            })
+            .collect();
+        Cube { size, data }
+    }
+
+    /// Texel at `(face, col, row)`.
+    #[inline]
+    pub fn texel(&self, face: usize, col: usize, row: usize) -> Rgb {
+        self.data[(face * self.size + row) * self.size + col]
+    }
+
+    /// Solid-angle-weighted mean radiance over the sphere (f64 sums).
+    pub fn mean(&self) -> [f64; 3] {
+        let n = self.size;
+        let omega = face_solid_angles(n);
+        let mut acc = [0.0f64; 3];
+        let mut wsum = 0.0f64;
+        for (i, t) in self.data.iter().enumerate() {
+            let w = omega[i % (n * n)];
+            wsum += w;
+            for c in 0..3 {
+                acc[c] += w * t[c] as f64;
+            }
+        }
+        acc.map(|a| a / wsum)
+    }
+
+    /// Box-filters to a face `dst` wide (`dst <= size`), weighting children by solid angle.
+    pub fn downsample(&self, dst: usize) -> Cube {
+        let (n, m) = (self.size, dst);
+        let omega = face_solid_angles(n);
+        let parent = |i: usize| (2 * i + 1) * m / (2 * n);
+        let mut acc = vec![[0.0f64; 4]; FACES * m * m];
+        for face in 0..FACES {
+            for row in 0..n {
+                for col in 0..n {
+                    let w = omega[row * n + col];
+                    let t = self.texel(face, col, row);
+                    let a = &mut acc[(face * m + parent(row)) * m + parent(col)];
+                    for c in 0..3 {
+                        a[c] += w * t[c] as f64;
+                    }
+                    a[3] += w;
+                }
+            }
+        }
+        Cube {
+            size: m,
+            data: acc
+                .iter()
+                .map(|a| [0, 1, 2].map(|c| (a[c] / a[3]) as f32))
+                .collect(),
+        }
+    }
+
+    /// This level followed by its box-filtered mips, halving down to 1 texel.
+    pub fn mip_chain(self) -> Vec<Cube> {
+        let mut chain = vec![self];
+        while chain.last().map_or(false, |c| c.size > 1) {
+            let next = chain.last().map(|c| c.downsample((c.size / 2).max(1)));
+            chain.extend(next);
+        }
+        chain
+    }
+}
+
+/// A mip chain with a one-texel border copied from the neighbouring faces,
+/// so bilinear lookups are seamless across edges.
+pub struct SeamlessChain {
+    levels: Vec<Padded>,
+}
+
+struct Padded {
+    size: usize,
+    data: Vec<Rgb>,
+}
+
+impl Padded {
+    fn new(cube: &Cube) -> Self {
+        let n = cube.size;
+        let s = n + 2;
+        let mut data = vec![[0.0; 3]; FACES * s * s];
+        for face in 0..FACES {
+            for j in 0..s {
+                for i in 0..s {
+                    let inside = (1..=n).contains(&i) && (1..=n).contains(&j);
+                    let t = if inside {
+                        cube.texel(face, i - 1, j - 1)
+                    } else {
+                        // The virtual texel centre half a texel past the edge, looked up on the cube.
+                        let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
+                        cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
+                    };
+                    data[(face * s + j) * s + i] = t;
+                }
+            }
+        }
+        Padded { size: n, data }
+    }
+
+    #[inline]
+    fn bilinear(&self, face: usize, sc: f32, tc: f32) -> Vec3 {
+        let n = self.size as f32;
+        let s = self.size + 2;
+        let fx = ((sc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
+        let fy = ((tc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
+        let (x0, y0) = (fx as usize, fy as usize);
+        let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+        let base = (face * s + y0) * s + x0;
+        let p = |k: usize| Vec3::from_array(self.data[k]);
+        let top = p(base).lerp(p(base + 1), ax);
+        let bottom = p(base + s).lerp(p(base + s + 1), ax);
+        top.lerp(bottom, ay)
+    }
+}
+
+impl SeamlessChain {
+    /// Prepares a chain (finest level first) for lookups.
+    pub fn new(chain: &[Cube]) -> Self {
+        SeamlessChain {
+            levels: chain.iter().map(Padded::new).collect(),
+        }
+    }
+
+    /// Number of levels.
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Face width of the finest level.
+    pub fn base_size(&self) -> usize {
+        self.levels[0].size
+    }
+
+    /// Trilinear lookup of direction `d` (non-zero) at fractional level `lod`.
+    #[inline]
+    pub fn sample(&self, d: Vec3, lod: f32) -> Vec3 {
+        let (face, sc, tc) = dir_to_face(d);
+        let max = (self.levels.len() - 1) as f32;
+        let lod = lod.clamp(0.0, max);
+        let l0 = lod as usize;
+        let t = lod - l0 as f32;
+        let a = self.levels[l0].bilinear(face, sc, tc);
+        if t > 0.0 {
+            a.lerp(self.levels[l0 + 1].bilinear(face, sc, tc), t)
+        } else {
+            a
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texel_directions_round_trip_through_face_lookup() {
+        let n = 7;
+        for face in 0..FACES {
+            for row in 0..n {
+                for col in 0..n {
+                    let d = texel_dir(face, n, col, row);
+                    assert_eq!(dir_to_index(n, d), (face * n + row) * n + col);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn exact_solid_angles_sum_to_the_sphere() {
+        for n in [1, 2, 3, 16, 255] {
+            let total: f64 = face_solid_angles(n).iter().sum::<f64>() * 6.0;
+            assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "n={n}: {total}");
+        }
+    }
+
+    #[test]
+    fn face_centres_point_along_their_axes() {
+        let axes = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+        for (f, a) in axes.iter().enumerate() {
+            assert!((face_point(f, 0.0, 0.0) - *a).length() < 1e-6);
+        }
+        // +X face: column grows towards -Z, row grows towards -Y (CONVENTIONS table).
+        assert!(face_point(0, 1.0, 0.0).z < 0.0 && face_point(0, 0.0, 1.0).y < 0.0);
+    }
+}

@@ -1,0 +1,58 @@
+//! OpenEXR writing: a cube level is one `N x 6N` image (faces stacked top to bottom in
+//! CONVENTIONS order), a 2D product one image; 32-bit float, ZIP-compressed, scan lines.
+
+use crate::cube::Cube;
+use crate::error::{Error, Result};
+use exr::prelude::*;
+use std::path::Path;
+
+fn encoding() -> Encoding {
+    Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    }
+}
+
+
+/// One cube level as an `N x 6N` RGB image.
+pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
+    let n = cube.size;
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let t = cube.data[p.y() * n + p.x()];
+        (t[0], t[1], t[2])
+    });
+    let image = Image::from_encoded_channels((n, 6 * n), encoding(), channels);
+    let mut out = std::io::Cursor::new(Vec::new());
+    image
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| Error::Encode {
+            path: name.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    Ok(out.into_inner())
+}
+
+/// A `width x height` image of two channels, R and G.
+pub fn encode_rg(width: usize, height: usize, data: &[[f32; 2]], name: &Path) -> Result<Vec<u8>> {
+    let channels = SpecificChannels::build()
+        .with_channel("R")
+        .with_channel("G")
+        .with_pixel_fn(|p: Vec2<usize>| {
+            let t = data[p.y() * width + p.x()];
+            (t[0], t[1])
+        });
+    let image = Image::from_encoded_channels((width, height), encoding(), channels);
+    let mut out = std::io::Cursor::new(Vec::new());
+    image
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| Error::Encode {
+            path: name.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    Ok(out.into_inner())
+}

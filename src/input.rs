@@ -1,0 +1,231 @@
+//! Loading and validating the lat-long environment (.hdr, .exr), and the bad-texel policy:
+//! negative values are clamped to 0 and counted; NaN/Inf are refused (first pixel named)
+//! unless [`NonFinitePolicy::Replace`] is chosen, which replaces them with 0 and counts them.
+
+use crate::cube::Rgb;
+use crate::equirect;
+use crate::error::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// Largest accepted image, in pixels (refused before any allocation).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// What to do with NaN or infinite input texels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NonFinitePolicy {
+    /// Fail with an error naming the first bad pixel.
+    #[default]
+    Refuse,
+    /// Replace the channel with 0 and count it.
+    Replace,
+}
+
+/// A lat-long environment in linear RGB, row 0 at the zenith.
+#[derive(Clone, Debug)]
+pub struct Environment {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` pixels, row-major.
+    pub pixels: Vec<Rgb>,
+}
+
+/// What the loader found and changed in the input.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct InputReport {
+    /// Channel values below 0 that were clamped to 0.
+    pub clamped_negative: u64,
+    /// NaN or infinite channel values replaced with 0.
+    pub replaced_nonfinite: u64,
+    /// Set when the image is not 2:1.
+    pub warning: Option<String>,
+}
+
+/// The source file's bytes together with the decoded, validated environment.
+pub struct Loaded {
+    /// The validated environment.
+    pub env: Environment,
+    /// What validation changed.
+    pub report: InputReport,
+    /// The file's raw bytes (for hashing).
+    pub bytes: Vec<u8>,
+}
+
+impl Environment {
+    /// Builds an environment by evaluating `f(direction)` at every pixel centre.
+    pub fn from_fn(width: usize, height: usize, f: impl Fn(glam::DVec3) -> Rgb) -> Self {
+        let pixels = (0..width * height)
+            .map(|i| f(equirect::pixel_dir(width, height, i % width, i / width)))
+            .collect();
+        Environment {
+            width,
+            height,
+            pixels,
+        }
+    }
+
+    /// Solid-angle-weighted mean radiance (f64 sums).
+    pub fn mean(&self) -> [f64; 3] {
+        let mut acc = [0.0f64; 3];
+        for row in 0..self.height {
+            let w = equirect::pixel_solid_angle(self.width, self.height, row);
+            for p in &self.pixels[row * self.width..(row + 1) * self.width] {
+                for c in 0..3 {
+                    acc[c] += w * p[c] as f64;
+                }
+            }
+        }
+        acc.map(|a| a / (4.0 * std::f64::consts::PI))
+    }
+
+    /// Applies the bad-texel policy in place; `path` names the file in errors.
+    pub fn validate(&mut self, path: &Path, policy: NonFinitePolicy) -> Result<InputReport> {
+        let mut report = InputReport::default();
+        for (i, p) in self.pixels.iter_mut().enumerate() {
+            for (c, v) in p.iter_mut().enumerate() {
+                if !v.is_finite() {
+                    if policy == NonFinitePolicy::Refuse {
+                        return Err(Error::NonFinite {
+                            path: path.to_path_buf(),
+                            col: i % self.width,
+                            row: i / self.width,
+                            channel: c,
+                            value: *v,
+                        });
+                    }
+                    *v = 0.0;
+                    report.replaced_nonfinite += 1;
+                } else if *v < 0.0 {
+                    *v = 0.0;
+                    report.clamped_negative += 1;
+                }
+            }
+        }
+        if self.width != 2 * self.height {
+            report.warning = Some(format!(
+                "{}: image is {}x{}, not 2:1; it is read as a full lat-long sphere all the same",
+                path.display(),
+                self.width,
+                self.height
+            ));
+        }
+        Ok(report)
+    }
+}
+
+fn decode_err(path: &Path, reason: impl std::fmt::Display) -> Error {
+    Error::Decode {
+        path: path.to_path_buf(),
+        reason: reason.to_string(),
+    }
+}
+
+fn check_size(path: &Path, w: u64, h: u64) -> Result<()> {
+    if w == 0 || h == 0 {
+        return Err(decode_err(path, format!("image has zero size ({w}x{h})")));
+    }
+    if w.saturating_mul(h) > MAX_PIXELS {
+        return Err(decode_err(
+            path,
+            format!("image is {w}x{h}, more than the {MAX_PIXELS} pixels accepted"),
+        ));
+    }
+    Ok(())
+}
+
+/// Reads, decodes and validates an `.hdr` or `.exr` environment (the content decides, not the name).
+pub fn load(path: &Path, policy: NonFinitePolicy) -> Result<Loaded> {
+    if path.is_dir() {
+        return Err(decode_err(path, "is a directory, not an image"));
+    }
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: PathBuf::from(path),
+        source,
+    })?;
+    let mut env = decode(path, &bytes)?;
+    let report = env.validate(path, policy)?;
+    Ok(Loaded { env, report, bytes })
+}
+
+/// Decodes image bytes (no validation); `path` names the file in errors.
+pub fn decode(path: &Path, bytes: &[u8]) -> Result<Environment> {
+    if bytes.is_empty() {
+        return Err(decode_err(path, "file is empty"));
+    }
+    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        decode_exr(path, bytes)
+    } else if bytes.starts_with(b"#?") {
+        decode_hdr(path, bytes)
+    } else {
+        Err(decode_err(
+            path,
+            "not a Radiance .hdr or OpenEXR .exr file (unknown signature)",
+        ))
+    }
+}
+
+fn decode_hdr(path: &Path, bytes: &[u8]) -> Result<Environment> {
+    use image::ImageDecoder;
+    let decoder = image::codecs::hdr::HdrDecoder::new(std::io::Cursor::new(bytes))
+        .map_err(|e| decode_err(path, format!("bad Radiance header: {e}")))?;
+    let (w, h) = decoder.dimensions();
+    check_size(path, w as u64, h as u64)?;
+    let img = image::DynamicImage::from_decoder(decoder)
+        .map_err(|e| decode_err(path, format!("bad Radiance data: {e}")))?
+        .into_rgb32f();
+    Ok(Environment {
+        width: w as usize,
+        height: h as usize,
+        pixels: img.pixels().map(|p| p.0).collect(),
+    })
+}
+
+fn decode_exr(path: &Path, bytes: &[u8]) -> Result<Environment> {
+    use exr::prelude::*;
+    // Check the header's claimed size before anything is allocated for pixels.
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+        .map_err(|e| decode_err(path, format!("bad OpenEXR header: {e}")))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| decode_err(path, "OpenEXR file has no image part"))?;
+    let size = header.layer_size;
+    check_size(path, size.width() as u64, size.height() as u64)?;
+    let names: Vec<String> = header
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    for need in ["R", "G", "B"] {
+        if !names.iter().any(|n| n == need) {
+            return Err(decode_err(
+                path,
+                format!(
+                    "OpenEXR image has no {need} channel (channels: {}); an RGB image is needed",
+                    names.join(", ")
+                ),
+            ));
+        }
+    }
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |res: Vec2<usize>, _| Environment {
+                width: res.width(),
+                height: res.height(),
+                pixels: vec![[0.0; 3]; res.width() * res.height()],
+            },
+            |env: &mut Environment, pos: Vec2<usize>, (r, g, b): (f32, f32, f32)| {
+                env.pixels[pos.y() * env.width + pos.x()] = [r, g, b];
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| decode_err(path, format!("bad OpenEXR data: {e}")))?;
+    Ok(image.layer_data.channel_data.pixels)
+}

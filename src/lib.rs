@@ -1,0 +1,224 @@
+//! iblbake: bake image-based lighting from an equirectangular HDR environment on the CPU.
+//!
+//! The pipeline, one module a step: [`input`] (load, validate) → [`products::skybox`]
+//! (area-resample onto a [`cube`], mip chain) → the other [`products`] (GGX specular chain,
+//! irradiance, SH9, BRDF LUT) → [`encode`] (KTX2, EXR) → [`manifest`] (`bake.json`).
+//! Math lives apart from I/O: [`equirect`], [`cube`], [`sampling`], [`brdf`], [`sh`], [`bright`].
+//!
+//! ```no_run
+//! use iblbake::{Bake, Products, Quality};
+//! let out = Bake::new("assets/sky.exr")
+//!     .products(Products::SPECULAR | Products::SH9)
+//!     .quality(Quality::Default)
+//!     .out_dir("target/ibl")
+//!     .run()?;
+//! println!("wrote {:?}, SH9 {:?}", out.files, out.sh9);
+//! # Ok::<(), iblbake::Error>(())
+//! ```
+
+pub mod bake;
+pub mod brdf;
+pub mod bright;
+pub mod cube;
+pub mod encode;
+pub mod equirect;
+pub mod error;
+pub mod info;
+pub mod input;
+pub mod manifest;
+pub mod output;
+pub mod products;
+pub mod sampling;
+pub mod sh;
+
+pub use bake::{Baked, Options};
+pub use encode::Precision;
+pub use error::{Error, Result};
+pub use input::{Environment, NonFinitePolicy};
+pub use products::lut::GeometryTerm;
+
+use std::path::{Path, PathBuf};
+
+/// A set of products to bake.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Products(u32);
+
+impl Products {
+    /// The environment as a cubemap with its box-filtered chain.
+    pub const SKYBOX: Products = Products(1);
+    /// The GGX prefiltered specular chain.
+    pub const SPECULAR: Products = Products(2);
+    /// The irradiance cube.
+    pub const IRRADIANCE: Products = Products(4);
+    /// SH9 radiance and irradiance coefficients (in bake.json).
+    pub const SH9: Products = Products(8);
+    /// The split-sum BRDF LUT.
+    pub const BRDF_LUT: Products = Products(16);
+    /// Everything.
+    pub const ALL: Products = Products(31);
+    /// Nothing.
+    pub const NONE: Products = Products(0);
+
+    /// Names as the CLI and bake.json spell them, in pipeline order.
+    pub const NAMES: [(&'static str, Products); 5] = [
+        ("skybox", Products::SKYBOX),
+        ("specular", Products::SPECULAR),
+        ("irradiance", Products::IRRADIANCE),
+        ("sh9", Products::SH9),
+        ("brdf_lut", Products::BRDF_LUT),
+    ];
+
+    /// Whether every product of `other` is in `self`.
+    pub fn contains(self, other: Products) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// Parses a comma-separated list such as `specular,sh9` (or `all`).
+    pub fn parse(list: &str) -> Result<Products> {
+        let mut p = Products::NONE;
+        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            if item == "all" {
+                p = Products::ALL;
+                continue;
+            }
+            let name = if item == "lut" { "brdf_lut" } else { item };
+            match Products::NAMES.iter().find(|(n, _)| *n == name) {
+                Some((_, q)) => p = p | *q,
+                None => {
+                    return Err(Error::Option(format!(
+                        "unknown product '{item}' (known: skybox, specular, irradiance, sh9, brdf_lut, all)"
+                    )))
+                }
+            }
+        }
+        if p == Products::NONE {
+            return Err(Error::Option("no product asked for".into()));
+        }
+        Ok(p)
+    }
+
+    /// The names of the products in the set.
+    pub fn names(self) -> Vec<&'static str> {
+        Products::NAMES
+            .iter()
+            .filter(|(_, q)| self.contains(*q))
+            .map(|(n, _)| *n)
+            .collect()
+    }
+}
+
+impl std::ops::BitOr for Products {
+    type Output = Products;
+    fn bitor(self, rhs: Products) -> Products {
+        Products(self.0 | rhs.0)
+    }
+}
+
+/// Sample-count presets of the specular filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Quality {
+    /// A quarter of the default samples.
+    Draft,
+    /// The documented default.
+    #[default]
+    Default,
+    /// Four times the default samples.
+    High,
+}
+
+/// Which file formats to write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutputFormat {
+    /// KTX2 only.
+    #[default]
+    Ktx2,
+    /// EXR only.
+    Exr,
+    /// KTX2 and EXR.
+    Both,
+}
+
+impl OutputFormat {
+    /// Whether KTX2 files are written.
+    pub fn ktx2(self) -> bool {
+        matches!(self, OutputFormat::Ktx2 | OutputFormat::Both)
+    }
+    /// Whether EXR files are written.
+    pub fn exr(self) -> bool {
+        matches!(self, OutputFormat::Exr | OutputFormat::Both)
+    }
+}
+
+/// What a finished bake wrote and computed.
+#[derive(Clone, Debug)]
+pub struct Outputs {
+    /// Every file written, bake.json last.
+    pub files: Vec<PathBuf>,
+    /// SH9 irradiance coefficients `E_i` (RGB), when SH9 was asked for.
+    pub sh9: Option<[[f32; 3]; 9]>,
+    /// Specular levels: `(face size, roughness)`, when the specular chain was asked for.
+    pub specular_levels: Vec<(usize, f32)>,
+    /// The manifest as written.
+    pub manifest: manifest::Manifest,
+}
+
+/// A bake of one environment into a directory, configured builder-style.
+#[derive(Clone, Debug)]
+pub struct Bake {
+    input: PathBuf,
+    out_dir: PathBuf,
+    options: Options,
+}
+
+impl Bake {
+    /// A bake of `input` with default options into `baked/`.
+    pub fn new(input: impl AsRef<Path>) -> Self {
+        Bake {
+            input: input.as_ref().to_path_buf(),
+            out_dir: PathBuf::from("baked"),
+            options: Options::default(),
+        }
+    }
+
+    /// Sets the output directory.
+    pub fn out_dir(mut self, dir: impl AsRef<Path>) -> Self {
+        self.out_dir = dir.as_ref().to_path_buf();
+        self
+    }
+
+    /// Sets the products to bake.
+    pub fn products(mut self, products: Products) -> Self {
+        self.options.products = products;
+        self
+    }
+
+    /// Sets the sample-count preset.
+    pub fn quality(mut self, quality: Quality) -> Self {
+        self.options.quality = quality;
+        self
+    }
+
+    /// Sets the file formats.
+    pub fn format(mut self, format: OutputFormat) -> Self {
+        self.options.format = format;
+        self
+    }
+
+    /// Replaces every option at once.
+    pub fn options(mut self, options: Options) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// The options as they stand.
+    pub fn current_options(&self) -> &Options {
+        &self.options
+    }
+
+    /// Loads, bakes, encodes and writes; files appear only when everything succeeded.
+    pub fn run(&self) -> Result<Outputs> {
+        output::run(&self.input, &self.out_dir, &self.options)
+    }
+}

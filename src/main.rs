@@ -1,0 +1,268 @@
+//! The `iblbake` command line: a thin layer over the library.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use iblbake::{
+    bake::Options, encode::Precision, output, GeometryTerm, NonFinitePolicy, OutputFormat,
+    Products, Quality,
+};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "iblbake", version, about = "Bake image-based lighting from an HDR environment")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Geometry {
+    SmithGgxCorrelated,
+    SchlickGgx,
+}
+
+impl From<Geometry> for GeometryTerm {
+    fn from(g: Geometry) -> Self {
+        match g {
+            Geometry::SmithGgxCorrelated => GeometryTerm::SmithGgxCorrelated,
+            Geometry::SchlickGgx => GeometryTerm::SchlickGgx,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Ktx2,
+    Exr,
+    Both,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    Draft,
+    Default,
+    High,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Bake an environment (.hdr or .exr, equirectangular) into IBL products.
+    Bake {
+        /// The environment.
+        input: PathBuf,
+        /// Output directory.
+        #[arg(short, long, default_value = "baked")]
+        out: PathBuf,
+        /// Products: skybox,specular,irradiance,sh9,brdf_lut or all.
+        #[arg(long, default_value = "all")]
+        products: String,
+        /// File formats.
+        #[arg(long, value_enum, default_value = "ktx2")]
+        format: Format,
+        /// Face size of the skybox and specular level 0.
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        /// Specular levels (0: down to 8 px).
+        #[arg(long, default_value_t = 0)]
+        levels: usize,
+        /// Sample-count preset.
+        #[arg(long, value_enum, default_value = "default")]
+        quality: QualityArg,
+        /// Samples per specular level, comma-separated (level 0 ignored).
+        #[arg(long, value_delimiter = ',')]
+        samples: Option<Vec<u32>>,
+        /// Source mip bias of filtered importance sampling.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        lod_bias: f32,
+        /// Pixels brighter than this multiple of the mean luminance are integrated exactly (0: off).
+        #[arg(long, default_value_t = 30.0)]
+        bright_factor: f64,
+        /// Face size of the irradiance cube.
+        #[arg(long, default_value_t = 32)]
+        irradiance_size: usize,
+        /// BRDF LUT size.
+        #[arg(long, default_value_t = 128)]
+        lut_size: usize,
+        /// Samples per LUT texel.
+        #[arg(long, default_value_t = 512)]
+        lut_samples: u32,
+        /// Geometry term of the LUT.
+        #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
+        geometry: Geometry,
+        /// Write KTX2 as 32-bit float instead of half.
+        #[arg(long)]
+        float32: bool,
+        /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
+        #[arg(long)]
+        replace_nonfinite: bool,
+        /// Worker threads (default: all cores; the output is the same).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Bake only the split-sum BRDF LUT (.ktx2 or .exr by the output's extension).
+    Lut {
+        /// Output file.
+        #[arg(short, long, default_value = "brdf_lut.ktx2")]
+        out: PathBuf,
+        /// Width and height.
+        #[arg(long, default_value_t = 128)]
+        size: usize,
+        /// Samples per texel.
+        #[arg(long, default_value_t = 512)]
+        samples: u32,
+        /// Geometry term.
+        #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
+        geometry: Geometry,
+        /// 32-bit float instead of half (KTX2).
+        #[arg(long)]
+        float32: bool,
+    },
+    /// Describe a KTX2 or EXR file.
+    Info {
+        /// The file.
+        file: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("iblbake: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn precision(float32: bool) -> Precision {
+    if float32 {
+        Precision::Float
+    } else {
+        Precision::Half
+    }
+}
+
+fn run(cmd: Command) -> Result<(), String> {
+    match cmd {
+        Command::Bake {
+            input,
+            out,
+            products,
+            format,
+            size,
+            levels,
+            quality,
+            samples,
+            lod_bias,
+            bright_factor,
+            irradiance_size,
+            lut_size,
+            lut_samples,
+            geometry,
+            float32,
+            replace_nonfinite,
+            threads,
+        } => {
+            let opts = Options {
+                products: Products::parse(&products).map_err(|e| e.to_string())?,
+                format: match format {
+                    Format::Ktx2 => OutputFormat::Ktx2,
+                    Format::Exr => OutputFormat::Exr,
+                    Format::Both => OutputFormat::Both,
+                },
+                precision: precision(float32),
+                size,
+                specular_levels: levels,
+                quality: match quality {
+                    QualityArg::Draft => Quality::Draft,
+                    QualityArg::Default => Quality::Default,
+                    QualityArg::High => Quality::High,
+                },
+                samples: samples.map(|s| {
+                    let mut v = vec![0];
+                    v.extend(s);
+                    v
+                }),
+                lod_bias,
+                bright_factor,
+                irradiance_size,
+                lut_size,
+                lut_samples,
+                geometry: geometry.into(),
+                nonfinite: if replace_nonfinite {
+                    NonFinitePolicy::Replace
+                } else {
+                    NonFinitePolicy::Refuse
+                },
+                threads,
+            };
+            let t = std::time::Instant::now();
+            let res = iblbake::Bake::new(&input)
+                .out_dir(&out)
+                .options(opts)
+                .run()
+                .map_err(|e| e.to_string())?;
+            summary(&res, t.elapsed().as_secs_f64());
+            Ok(())
+        }
+        Command::Lut {
+            out,
+            size,
+            samples,
+            geometry,
+            float32,
+        } => {
+            let lut = iblbake::products::lut::bake(size, size, samples, geometry.into());
+            let bytes = if out.extension().is_some_and(|e| e == "exr") {
+                iblbake::encode::exr::encode_rg(size, size, &lut.data, &out)
+                    .map_err(|e| e.to_string())?
+            } else {
+                output::lut_ktx2(&lut, precision(float32)).0
+            };
+            let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
+            let name = out
+                .file_name()
+                .and_then(|n| n.to_str())
+                .ok_or_else(|| format!("{}: not a file name", out.display()))?;
+            let mut st = output::Staging::new(dir.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
+            st.add(name, &bytes).map_err(|e| e.to_string())?;
+            st.commit().map_err(|e| e.to_string())?;
+            println!(
+                "wrote {} ({size}x{size}, {samples} samples, {})",
+                out.display(),
+                GeometryTerm::from(geometry).name()
+            );
+            Ok(())
+        }
+        Command::Info { file } => iblbake::info::describe(&file)
+            .map(|s| print!("{s}"))
+            .map_err(|e| e.to_string()),
+    }
+}
+
+fn summary(out: &iblbake::Outputs, seconds: f64) {
+    let m = &out.manifest;
+    if let Some(i) = &m.input {
+        if let Some(w) = &i.report.warning {
+            eprintln!("warning: {w}");
+        }
+        println!(
+            "input {} ({}x{}): {} negative values clamped, {} non-finite replaced, {} bright pixels integrated exactly",
+            i.path,
+            i.width,
+            i.height,
+            i.report.clamped_negative,
+            i.report.replaced_nonfinite,
+            i.bright.as_ref().map_or(0, |b| b.count)
+        );
+    }
+    for (size, r) in &out.specular_levels {
+        print!("  specular {size:>4}px r={r:.2}");
+        println!();
+    }
+    for f in &out.files {
+        println!("wrote {}", f.display());
+    }
+    println!("baked in {seconds:.2} s");
+}

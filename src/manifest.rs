@@ -1,0 +1,224 @@
+//! `bake.json`: what was made, from what, how, and how well. Every field's meaning is in
+//! docs/conventions.md; the image files are byte-identical across runs and thread counts,
+//! and so is this file but for `timings_ms`.
+
+use crate::bake::{Options, Timings};
+use crate::input::InputReport;
+use crate::products::sh9::Sh9;
+use serde::Serialize;
+
+/// The whole manifest.
+#[derive(Clone, Debug, Serialize)]
+pub struct Manifest {
+    /// Tool name and version.
+    pub tool: Tool,
+    /// The conventions every number follows.
+    pub conventions: Conventions,
+    /// The source environment.
+    pub input: Option<InputInfo>,
+    /// Every option of the bake.
+    pub options: Options,
+    /// Each product made, with its files.
+    pub products: ProductsInfo,
+    /// Values clamped to the half-float range (65504) across all KTX2 files.
+    pub half_overflow_clamped: u64,
+    /// Wall time per step (the one part of the manifest that changes between runs).
+    pub timings_ms: Timings,
+}
+
+/// Tool identity.
+#[derive(Clone, Debug, Serialize)]
+pub struct Tool {
+    /// Always `iblbake`.
+    pub name: &'static str,
+    /// Crate version.
+    pub version: &'static str,
+}
+
+impl Default for Tool {
+    fn default() -> Self {
+        Tool {
+            name: "iblbake",
+            version: env!("CARGO_PKG_VERSION"),
+        }
+    }
+}
+
+/// The conventions, named (docs/conventions.md defines each).
+#[derive(Clone, Debug, Serialize)]
+pub struct Conventions {
+    /// World frame.
+    pub world: &'static str,
+    /// Lat-long mapping.
+    pub equirect: &'static str,
+    /// Cube face order.
+    pub cube_faces: [&'static str; 6],
+    /// Cube texel to direction.
+    pub cube_texel_direction: &'static str,
+    /// Lookup profile (`default`: a GPU sampling with world direction `d` gets `L(d)`).
+    pub cube_profile: &'static str,
+    /// Roughness parameterisation.
+    pub roughness: &'static str,
+    /// Roughness per specular level.
+    pub roughness_mapping: &'static str,
+    /// The integral the specular chain holds.
+    pub specular_integral: &'static str,
+    /// The integral the irradiance cube holds.
+    pub irradiance_integral: &'static str,
+    /// SH basis, order and normalisation.
+    pub sh_basis: &'static str,
+    /// LUT axes and channels.
+    pub lut_axes: &'static str,
+}
+
+impl Default for Conventions {
+    fn default() -> Self {
+        Conventions {
+            world: "right-handed, +Y up; a direction points from the viewer towards the light",
+            equirect: "u = 0.5 + atan2(z, x) / 2pi, v = acos(y) / pi; row 0 = +Y, centre = +X, right of centre = +Z",
+            cube_faces: ["+X", "-X", "+Y", "-Y", "+Z", "-Z"],
+            cube_texel_direction: "sc = 2(col+0.5)/N-1, tc = 2(row+0.5)/N-1; +X (1,-tc,-sc) -X (-1,-tc,sc) +Y (sc,1,tc) -Y (sc,-1,-tc) +Z (sc,-tc,1) -Z (-sc,-tc,-1)",
+            cube_profile: "default",
+            roughness: "perceptual r in [0,1]; GGX alpha = r^2",
+            roughness_mapping: "linear: r_k = k / (levels - 1)",
+            specular_integral: "∫ L(l) D(h) max(n.l,0) dl / ∫ D(h) max(n.l,0) dl, n = v = d (split sum)",
+            irradiance_integral: "(1/pi) ∫ L(l) max(d.l,0) dl",
+            sh_basis: "real SH9, three.js order and constants, no Condon-Shortley phase; radiance L_i = ∫ L Y_i; irradiance E_i = a_l L_i, a = (1, 2/3, 1/4)",
+            lut_axes: "column i: n.v = (i+0.5)/W; row j: r = (j+0.5)/H; R = A (scale of F0), G = B (bias)",
+        }
+    }
+}
+
+/// The source environment.
+#[derive(Clone, Debug, Serialize)]
+pub struct InputInfo {
+    /// As given.
+    pub path: String,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// BLAKE3 of the file's bytes, hex.
+    pub blake3: String,
+    /// Per-channel minimum after validation.
+    pub min: [f32; 3],
+    /// Per-channel maximum after validation.
+    pub max: [f32; 3],
+    /// Solid-angle-weighted mean radiance.
+    pub mean: [f64; 3],
+    /// What validation changed.
+    pub report: InputReport,
+    /// The bright set integrated exactly.
+    pub bright: Option<BrightInfo>,
+}
+
+/// How the bright set was chosen.
+#[derive(Clone, Debug, Serialize)]
+pub struct BrightInfo {
+    /// Luminance threshold as a multiple of the mean.
+    pub factor: f64,
+    /// Solid-angle-weighted mean luminance.
+    pub mean_luminance: f64,
+    /// Absolute luminance threshold.
+    pub threshold: f64,
+    /// Pixels in the set.
+    pub count: usize,
+}
+
+/// One written file.
+#[derive(Clone, Debug, Serialize)]
+pub struct FileInfo {
+    /// File name, relative to bake.json.
+    pub path: String,
+    /// `ktx2` or `exr`.
+    pub container: &'static str,
+    /// Texel format (VkFormat name or EXR channel type).
+    pub format: String,
+    /// Which mip level(s) the file holds.
+    pub levels: String,
+    /// BLAKE3 of the file, hex.
+    pub blake3: String,
+}
+
+/// One specular level.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelInfo {
+    /// Mip level.
+    pub level: usize,
+    /// Face width.
+    pub size: usize,
+    /// Perceptual roughness `r_k`.
+    pub roughness: f32,
+    /// GGX alpha `r_k^2`.
+    pub alpha: f32,
+    /// Importance samples per texel (0: copied from the skybox).
+    pub samples: u32,
+}
+
+/// A cube product.
+#[derive(Clone, Debug, Serialize)]
+pub struct CubeInfo {
+    /// Face width of level 0.
+    pub face_size: usize,
+    /// Number of mip levels.
+    pub level_count: usize,
+    /// Files holding it.
+    pub files: Vec<FileInfo>,
+}
+
+/// The specular chain.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpecularInfo {
+    /// Size, levels, files.
+    #[serde(flatten)]
+    pub cube: CubeInfo,
+    /// Every level's roughness and samples.
+    pub levels: Vec<LevelInfo>,
+    /// Method summary.
+    pub method: &'static str,
+}
+
+/// The LUT.
+#[derive(Clone, Debug, Serialize)]
+pub struct LutInfo {
+    /// Width (n.v axis).
+    pub width: usize,
+    /// Height (roughness axis).
+    pub height: usize,
+    /// Samples per texel.
+    pub samples: u32,
+    /// Geometry term name.
+    pub geometry_term: &'static str,
+    /// Files holding it.
+    pub files: Vec<FileInfo>,
+}
+
+/// SH9 coefficients as written.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sh9Info {
+    /// Coefficients (unwindowed).
+    #[serde(flatten)]
+    pub sh: Sh9,
+    /// How they were computed.
+    pub method: &'static str,
+}
+
+/// Each product, when made.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ProductsInfo {
+    /// The skybox.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skybox: Option<CubeInfo>,
+    /// The specular chain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub specular: Option<SpecularInfo>,
+    /// The irradiance cube.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub irradiance: Option<CubeInfo>,
+    /// SH9.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sh9: Option<Sh9Info>,
+    /// The BRDF LUT.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub brdf_lut: Option<LutInfo>,
+}

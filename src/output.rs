@@ -1,0 +1,339 @@
+//! From products to files: encode each, stage it beside its final name, and rename
+//! everything into place only once the whole bake succeeded, bake.json last. A failed
+//! bake leaves an earlier one untouched and no partial file behind.
+
+use crate::bake::{self, Baked, Options};
+use crate::cube::Cube;
+use crate::encode::{self, ImageData, Precision};
+use crate::error::{Error, Result};
+use crate::input;
+use crate::manifest::*;
+use crate::products::lut::Lut;
+use crate::{OutputFormat, Outputs};
+use std::path::{Path, PathBuf};
+
+/// Files written to temporary names, renamed into place by [`Staging::commit`].
+pub struct Staging {
+    dir: PathBuf,
+    staged: Vec<(PathBuf, PathBuf)>,
+    committed: bool,
+    protect: Option<PathBuf>,
+}
+
+impl Staging {
+    /// Stages files into `dir` (created if missing).
+    pub fn new(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).map_err(|source| Error::Write {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        Ok(Staging {
+            dir: dir.to_path_buf(),
+            staged: Vec::new(),
+            committed: false,
+            protect: None,
+        })
+    }
+
+    /// Refuses any output that would replace `input`.
+    pub fn protect(mut self, input: &Path) -> Self {
+        self.protect = Some(input.to_path_buf());
+        self
+    }
+
+    /// Writes `bytes` under a temporary name for final name `name`.
+    pub fn add(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
+        let dest = self.dir.join(name);
+        if let Some(p) = &self.protect {
+            if same_file(&dest, p) {
+                return Err(Error::Option(format!(
+                    "{}: the bake would overwrite its own input",
+                    p.display()
+                )));
+            }
+        }
+        let tmp = self
+            .dir
+            .join(format!(".{name}.iblbake-{}.tmp", std::process::id()));
+        std::fs::write(&tmp, bytes).map_err(|source| Error::Write {
+            path: dest.clone(),
+            source,
+        })?;
+        self.staged.push((tmp, dest));
+        Ok(())
+    }
+
+    /// Renames every staged file into place, in the order added.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>> {
+        let mut done = Vec::new();
+        for (tmp, dest) in &self.staged {
+            std::fs::rename(tmp, dest).map_err(|source| Error::Write {
+                path: dest.clone(),
+                source,
+            })?;
+            done.push(dest.clone());
+        }
+        self.committed = true;
+        Ok(done)
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.committed {
+            for (tmp, _) in &self.staged {
+                let _ = std::fs::remove_file(tmp);
+            }
+        }
+    }
+}
+
+fn hash(bytes: &[u8]) -> String {
+    blake3::hash(bytes).to_hex().to_string()
+}
+
+/// Encodes and stages one cube chain under `name`; returns its file records and clamp count.
+fn stage_cube(
+    st: &mut Staging,
+    name: &str,
+    chain: &[Cube],
+    format: OutputFormat,
+    precision: Precision,
+) -> Result<(Vec<FileInfo>, u64)> {
+    let mut files = Vec::new();
+    let mut clamped = 0;
+    let levels = chain.len();
+    if format.ktx2() {
+        let data = encode::cube_levels_rgba(chain);
+        let (bytes, c) = encode::ktx2::encode(
+            &ImageData {
+                width: chain[0].size,
+                height: chain[0].size,
+                faces: 6,
+                channels: 4,
+                levels: &data,
+            },
+            precision,
+        );
+        clamped += c;
+        let file = format!("{name}.ktx2");
+        files.push(FileInfo {
+            path: file.clone(),
+            container: "ktx2",
+            format: format!("{:?}", encode::ktx2::format(4, precision)),
+            levels: format!("0..{}", levels - 1),
+            blake3: hash(&bytes),
+        });
+        st.add(&file, &bytes)?;
+    }
+    if format.exr() {
+        for (k, level) in chain.iter().enumerate() {
+            let file = if levels == 1 {
+                format!("{name}.exr")
+            } else {
+                format!("{name}_mip{k}.exr")
+            };
+            let bytes = encode::exr::encode_cube_level(level, Path::new(&file))?;
+            files.push(FileInfo {
+                path: file.clone(),
+                container: "exr",
+                format: "RGB float32, faces stacked N x 6N".into(),
+                levels: k.to_string(),
+                blake3: hash(&bytes),
+            });
+            st.add(&file, &bytes)?;
+        }
+    }
+    Ok((files, clamped))
+}
+
+/// Encodes a LUT as KTX2 (`R16G16`/`R32G32` float) bytes.
+pub fn lut_ktx2(lut: &Lut, precision: Precision) -> (Vec<u8>, u64) {
+    let flat: Vec<f32> = lut.data.iter().flat_map(|t| [t[0], t[1]]).collect();
+    encode::ktx2::encode(
+        &ImageData {
+            width: lut.width,
+            height: lut.height,
+            faces: 1,
+            channels: 2,
+            levels: &[flat],
+        },
+        precision,
+    )
+}
+
+fn stage_lut(
+    st: &mut Staging,
+    lut: &Lut,
+    format: OutputFormat,
+    precision: Precision,
+) -> Result<(Vec<FileInfo>, u64)> {
+    let mut files = Vec::new();
+    let mut clamped = 0;
+    if format.ktx2() {
+        let (bytes, c) = lut_ktx2(lut, precision);
+        clamped += c;
+        files.push(FileInfo {
+            path: "brdf_lut.ktx2".into(),
+            container: "ktx2",
+            format: format!("{:?}", encode::ktx2::format(2, precision)),
+            levels: "0".into(),
+            blake3: hash(&bytes),
+        });
+        st.add("brdf_lut.ktx2", &bytes)?;
+    }
+    if format.exr() {
+        let bytes =
+            encode::exr::encode_rg(lut.width, lut.height, &lut.data, Path::new("brdf_lut.exr"))?;
+        files.push(FileInfo {
+            path: "brdf_lut.exr".into(),
+            container: "exr",
+            format: "RG float32".into(),
+            levels: "0".into(),
+            blake3: hash(&bytes),
+        });
+        st.add("brdf_lut.exr", &bytes)?;
+    }
+    Ok((files, clamped))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Loads `input`, bakes it with `opts` and writes every product and bake.json into `out_dir`.
+pub fn run(input_path: &Path, out_dir: &Path, opts: &Options) -> Result<Outputs> {
+    opts.validate()?;
+    let loaded = input::load(input_path, opts.nonfinite)?;
+    let baked = bake::bake(&loaded.env, opts)?;
+    write(input_path, &loaded, &baked, out_dir, opts)
+}
+
+/// Writes a finished bake into `out_dir` (atomically, bake.json last).
+pub fn write(
+    input_path: &Path,
+    loaded: &input::Loaded,
+    baked: &Baked,
+    out_dir: &Path,
+    opts: &Options,
+) -> Result<Outputs> {
+    let mut st = Staging::new(out_dir)?.protect(input_path);
+    let mut products = ProductsInfo::default();
+    let mut clamped = 0;
+
+    if let Some(chain) = &baked.skybox {
+        let (files, c) = stage_cube(&mut st, "skybox", chain, opts.format, opts.precision)?;
+        clamped += c;
+        products.skybox = Some(CubeInfo {
+            face_size: chain[0].size,
+            level_count: chain.len(),
+            files,
+        });
+    }
+    if let Some((plan, chain)) = &baked.specular {
+        let (files, c) = stage_cube(&mut st, "specular", chain, opts.format, opts.precision)?;
+        clamped += c;
+        products.specular = Some(SpecularInfo {
+            cube: CubeInfo {
+                face_size: chain[0].size,
+                level_count: chain.len(),
+                files,
+            },
+            levels: plan
+                .iter()
+                .enumerate()
+                .map(|(k, l)| LevelInfo {
+                    level: k,
+                    size: l.size,
+                    roughness: l.roughness,
+                    alpha: l.roughness * l.roughness,
+                    samples: l.samples,
+                })
+                .collect(),
+            method: "level 0: the skybox; others: filtered importance sampling (Hammersley, GGX) of the environment without its bright set, plus the bright set integrated exactly",
+        });
+    }
+    if let Some(cube) = &baked.irradiance {
+        let chain = std::slice::from_ref(cube);
+        let (files, c) = stage_cube(&mut st, "irradiance", chain, opts.format, opts.precision)?;
+        clamped += c;
+        products.irradiance = Some(CubeInfo {
+            face_size: cube.size,
+            level_count: 1,
+            files,
+        });
+    }
+    if let Some(sh) = &baked.sh9 {
+        products.sh9 = Some(Sh9Info {
+            sh: sh.clone(),
+            method: "exact projection of every source pixel (piecewise-constant cells), f64",
+        });
+    }
+    if let Some(lut) = &baked.lut {
+        let (files, c) = stage_lut(&mut st, lut, opts.format, opts.precision)?;
+        clamped += c;
+        products.brdf_lut = Some(LutInfo {
+            width: lut.width,
+            height: lut.height,
+            samples: opts.lut_samples,
+            geometry_term: opts.geometry.name(),
+            files,
+        });
+    }
+
+    let env = &loaded.env;
+    let mut min = [f32::INFINITY; 3];
+    let mut max = [f32::NEG_INFINITY; 3];
+    for p in &env.pixels {
+        for c in 0..3 {
+            min[c] = min[c].min(p[c]);
+            max[c] = max[c].max(p[c]);
+        }
+    }
+    let manifest = Manifest {
+        tool: Tool::default(),
+        conventions: Conventions::default(),
+        input: Some(InputInfo {
+            path: input_path.display().to_string(),
+            width: env.width,
+            height: env.height,
+            blake3: hash(&loaded.bytes),
+            min,
+            max,
+            mean: env.mean(),
+            report: loaded.report.clone(),
+            bright: baked.bright.as_ref().map(|b| BrightInfo {
+                factor: opts.bright_factor,
+                mean_luminance: b.mean_luminance,
+                threshold: b.threshold,
+                count: b.pixels.len(),
+            }),
+        }),
+        options: opts.clone(),
+        products,
+        half_overflow_clamped: clamped,
+        timings_ms: baked.timings.clone(),
+    };
+    let json = serde_json::to_vec_pretty(&manifest).map_err(|e| Error::Encode {
+        path: out_dir.join("bake.json"),
+        reason: e.to_string(),
+    })?;
+    st.add("bake.json", &json)?;
+    let files = st.commit()?;
+    Ok(Outputs {
+        files,
+        sh9: baked
+            .sh9
+            .as_ref()
+            .map(|s| s.irradiance.map(|c| c.map(|v| v as f32))),
+        specular_levels: baked
+            .specular
+            .as_ref()
+            .map(|(p, _)| p.iter().map(|l| (l.size, l.roughness)).collect())
+            .unwrap_or_default(),
+        manifest,
+    })
+}

@@ -1,0 +1,83 @@
+//! The split-sum BRDF LUT (second half): `A` (scale of F0, red) and `B` (bias, green) over
+//! `n.v` (columns) and perceptual roughness (rows), by GGX importance sampling in f64.
+
+use crate::brdf;
+use crate::sampling;
+use rayon::prelude::*;
+
+/// Which geometry term the LUT integrates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GeometryTerm {
+    /// Height-correlated Smith GGX (Heitz 2014), as glTF and Filament use.
+    #[default]
+    SmithGgxCorrelated,
+    /// Separable Schlick-GGX, `k = alpha / 2` (Karis 2013).
+    SchlickGgx,
+}
+
+impl GeometryTerm {
+    /// The name CONVENTIONS.md and bake.json use.
+    pub fn name(self) -> &'static str {
+        match self {
+            GeometryTerm::SmithGgxCorrelated => "smith-ggx-correlated",
+            GeometryTerm::SchlickGgx => "schlick-ggx",
+        }
+    }
+}
+
+/// A baked LUT: `width x height` texels of `(A, B)`, row 0 first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lut {
+    /// Texels along `n.v`.
+    pub width: usize,
+    /// Texels along roughness.
+    pub height: usize,
+    /// `(A, B)` per texel, row-major.
+    pub data: Vec<[f32; 2]>,
+}
+
+/// `(A, B)` at one `n.v` and perceptual roughness, with `samples` Hammersley samples.
+pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64; 2] {
+    let nv = nv.clamp(1e-6, 1.0);
+    let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
+    let v = [(1.0 - nv * nv).max(0.0).sqrt(), 0.0, nv];
+    let (mut a, mut b) = (0.0, 0.0);
+    for i in 0..samples {
+        let h = sampling::ggx_half_vector(sampling::hammersley(i, samples), alpha);
+        let vh = v[0] * h[0] + v[2] * h[2];
+        let nl = 2.0 * vh * h[2] - v[2];
+        if nl <= 0.0 || vh <= 0.0 {
+            continue;
+        }
+        let nh = h[2];
+        // (f_s / F) n.l / pdf(l), with pdf(l) = D n.h / (4 v.h).
+        let gv = match g {
+            GeometryTerm::SmithGgxCorrelated => {
+                4.0 * brdf::v_smith_correlated(nv, nl, alpha) * nl * vh / nh
+            }
+            GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha) * vh / (nh * nv),
+        };
+        let fc = brdf::fresnel_weight(vh);
+        a += (1.0 - fc) * gv;
+        b += fc * gv;
+    }
+    [a / samples as f64, b / samples as f64]
+}
+
+/// Bakes the whole LUT (rows in parallel; the result does not depend on the thread count).
+pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
+    let data = (0..width * height)
+        .into_par_iter()
+        .map(|i| {
+            let nv = ((i % width) as f64 + 0.5) / width as f64;
+            let r = ((i / width) as f64 + 0.5) / height as f64;
+            integrate(nv, r, samples, g).map(|x| x as f32)
+        })
+        .collect();
+    Lut {
+        width,
+        height,
+        data,
+    }
+}

@@ -1,0 +1,155 @@
+//! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
+//!
+//! Every source pixel is split into sub-cells no wider than a third of the smallest cube
+//! texel; each sub-cell's exact solid angle carries its radiance to the texel its centre
+//! falls in, and a texel is the solid-angle-weighted mean of what it received. A sun of a few
+//! pixels therefore keeps its energy, which point sampling would not.
+//!
+//! The same pass also yields the *dim* cube: the resample without the bright set, which is
+//! what the specular and irradiance filters read (the bright pixels they add exactly).
+
+use crate::bright::BrightSet;
+use crate::cube::{self, Cube, FACES};
+use crate::equirect;
+use crate::input::Environment;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::f64::consts::{FRAC_PI_4, PI};
+
+/// The resampled environment, with and without its bright pixels.
+pub struct Resampled {
+    /// The environment on the cube.
+    pub skybox: Cube,
+    /// The environment on the cube with the bright set left out.
+    pub dim: Cube,
+}
+
+/// Largest number of sub-cells a pixel is split into along one axis.
+const MAX_SPLIT: usize = 256;
+
+/// Whether a source pixel with azimuth range `[p0, p1]` and polar range `[t0, t1]` can touch `face`.
+fn may_touch(face: usize, (t0, t1): (f64, f64), (p0, p1): (f64, f64)) -> bool {
+    const MARGIN: f64 = 0.02;
+    let top = 0.9553166181245093 + MARGIN; // acos(1/sqrt(3)): the face corners' polar angle
+    match face {
+        2 => t0 <= top,
+        3 => t1 >= PI - top,
+        _ => {
+            if t1 < FRAC_PI_4 - MARGIN || t0 > 3.0 * FRAC_PI_4 + MARGIN {
+                return false;
+            }
+            let centre = match face {
+                0 => 0.0,
+                1 => PI,
+                4 => 0.5 * PI,
+                _ => -0.5 * PI,
+            };
+            let mid = 0.5 * (p0 + p1);
+            let diff = (mid - centre + PI).rem_euclid(2.0 * PI) - PI;
+            diff.abs() <= FRAC_PI_4 + 0.5 * (p1 - p0) + MARGIN
+        }
+    }
+}
+
+/// Resamples `env` onto a cube with faces `size` wide.
+pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
+    let (w, h, n) = (env.width, env.height, size);
+    // Sub-cells at most a third of the narrowest texel (at a face corner, ~(2/n)/3 rad).
+    let target = 2.0 / (3.0 * n as f64) / 3.0;
+    let dtheta = PI / h as f64;
+    let split_v = ((dtheta / target).ceil() as usize).clamp(1, MAX_SPLIT);
+    let split_u: Vec<usize> = (0..h)
+        .map(|row| {
+            let (t0, t1) = equirect::row_theta(h, row);
+            let widest = if t0 < 0.5 * PI && t1 > 0.5 * PI {
+                1.0
+            } else {
+                t0.sin().max(t1.sin())
+            };
+            ((2.0 * PI / w as f64 * widest / target).ceil() as usize).clamp(1, MAX_SPLIT)
+        })
+        .collect();
+    // (cos, sin) of every sub-column azimuth, for each split count in use.
+    let mut phis: BTreeMap<usize, Vec<(f32, f32)>> = BTreeMap::new();
+    for &s in &split_u {
+        phis.entry(s).or_insert_with(|| {
+            (0..w * s)
+                .map(|k| {
+                    let phi = 2.0 * PI * ((k as f64 + 0.5) / (w * s) as f64 - 0.5);
+                    let (sp, cp) = phi.sin_cos();
+                    (cp as f32, sp as f32)
+                })
+                .collect()
+        });
+    }
+
+    let faces: Vec<Vec<[f64; 7]>> = (0..FACES)
+        .into_par_iter()
+        .map(|face| {
+            // Per texel: dim RGB, bright RGB, weight.
+            let mut acc = vec![[0.0f64; 7]; n * n];
+            for row in 0..h {
+                let (t0, t1) = equirect::row_theta(h, row);
+                let su = split_u[row];
+                let table = &phis[&su];
+                let dphi = 2.0 * PI / (w * su) as f64;
+                let cols: Vec<usize> = (0..w)
+                    .filter(|&col| may_touch(face, (t0, t1), equirect::col_phi(w, col)))
+                    .collect();
+                if cols.is_empty() {
+                    continue;
+                }
+                for a in 0..split_v {
+                    let ta = t0 + dtheta * a as f64 / split_v as f64;
+                    let tb = t0 + dtheta * (a + 1) as f64 / split_v as f64;
+                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
+                    let omega = dphi * (ta.cos() - tb.cos());
+                    let (st, ct) = (st as f32, ct as f32);
+                    for &col in &cols {
+                        let i = row * w + col;
+                        let p = env.pixels[i];
+                        let off = if bright.mask[i] { 3 } else { 0 };
+                        for &(cp, sp) in &table[col * su..(col + 1) * su] {
+                            let d = glam::Vec3::new(st * cp, ct, st * sp);
+                            let (f, sc, tc) = cube::dir_to_face(d);
+                            if f != face {
+                                continue;
+                            }
+                            let t = &mut acc[cube::coord_to_texel(n, tc) * n
+                                + cube::coord_to_texel(n, sc)];
+                            for c in 0..3 {
+                                t[off + c] += omega * p[c] as f64;
+                            }
+                            t[6] += omega;
+                        }
+                    }
+                }
+            }
+            acc
+        })
+        .collect();
+
+    let mut skybox = Cube::filled(n, [0.0; 3]);
+    let mut dim = Cube::filled(n, [0.0; 3]);
+    for (face, acc) in faces.iter().enumerate() {
+        for (k, t) in acc.iter().enumerate() {
+            let idx = face * n * n + k;
+            if t[6] > 0.0 {
+                dim.data[idx] = [0, 1, 2].map(|c| (t[c] / t[6]) as f32);
+                skybox.data[idx] = [0, 1, 2].map(|c| ((t[c] + t[3 + c]) / t[6]) as f32);
+            } else {
+                // The source is coarser than the sub-cell cap: take the pixel under the centre.
+                let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
+                let (col, row) = equirect::dir_to_pixel(w, h, d);
+                let i = row * w + col;
+                skybox.data[idx] = env.pixels[i];
+                dim.data[idx] = if bright.mask[i] {
+                    [0.0; 3]
+                } else {
+                    env.pixels[i]
+                };
+            }
+        }
+    }
+    Resampled { skybox, dim }
+}
