@@ -53,6 +53,15 @@ pub fn v_smith_correlated(nv: f64, nl: f64, alpha: f64) -> f64 {
     0.5 / (gv + gl)
 }
 
+/// Smith masking `G1` of GGX for a direction at `cos = c` from the normal.
+#[inline]
+pub fn g1_smith(c: f64, alpha: f64) -> f64 {
+    let a2 = (alpha * alpha).max(ALPHA_MIN * ALPHA_MIN);
+    let c2 = (c * c).max(1e-300);
+    let lambda = 0.5 * (-1.0 + (1.0 + a2 * (1.0 - c2) / c2).sqrt());
+    1.0 / (1.0 + lambda)
+}
+
 /// Separable Schlick-GGX geometry term `G1(v) G1(l)` with `k = alpha / 2` (Karis 2013).
 #[inline]
 pub fn g_schlick(nv: f64, nl: f64, alpha: f64) -> f64 {
@@ -90,7 +99,10 @@ mod tests {
             }
             let direct = 2.0 * PI * s / n as f64;
             let w = specular_kernel_norm(alpha);
-            assert!((direct - w).abs() / w < 1e-4, "alpha {alpha}: {direct} vs {w}");
+            assert!(
+                (direct - w).abs() / w < 1e-4,
+                "alpha {alpha}: {direct} vs {w}"
+            );
         }
     }
 }

@@ -288,7 +288,10 @@ mod tests {
     fn exact_solid_angles_sum_to_the_sphere() {
         for n in [1, 2, 3, 16, 255] {
             let total: f64 = face_solid_angles(n).iter().sum::<f64>() * 6.0;
-            assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "n={n}: {total}");
+            assert!(
+                (total - 4.0 * std::f64::consts::PI).abs() < 1e-9,
+                "n={n}: {total}"
+            );
         }
     }
 

@@ -35,7 +35,12 @@ pub fn describe(path: &Path) -> Result<String> {
     } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes), false)
             .map_err(|e| bad(format!("bad OpenEXR: {e}")))?;
-        let _ = writeln!(s, "{}: OpenEXR, {} part(s)", path.display(), meta.headers.len());
+        let _ = writeln!(
+            s,
+            "{}: OpenEXR, {} part(s)",
+            path.display(),
+            meta.headers.len()
+        );
         for h in meta.headers.iter() {
             let ch: Vec<String> = h
                 .channels

@@ -9,7 +9,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "iblbake", version, about = "Bake image-based lighting from an HDR environment")]
+#[command(
+    name = "iblbake",
+    version,
+    about = "Bake image-based lighting from an HDR environment"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -225,7 +229,8 @@ fn run(cmd: Command) -> Result<(), String> {
                 .file_name()
                 .and_then(|n| n.to_str())
                 .ok_or_else(|| format!("{}: not a file name", out.display()))?;
-            let mut st = output::Staging::new(dir.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
+            let mut st =
+                output::Staging::new(dir.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
             st.add(name, &bytes).map_err(|e| e.to_string())?;
             st.commit().map_err(|e| e.to_string())?;
             println!(

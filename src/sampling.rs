@@ -33,6 +33,48 @@ pub fn ggx_reflected_pdf(nh: f64, vh: f64, alpha: f64) -> f64 {
     ggx_half_vector_pdf(nh, alpha) / (4.0 * vh.max(1e-12))
 }
 
+/// GGX visible normal for view `v` (local frame, z = normal) and `u` in `[0, 1)^2`
+/// (Heitz 2018): half vectors distributed as `G1(v) max(v.h, 0) D(h) / n.v`.
+#[inline]
+pub fn ggx_visible_normal(v: [f64; 3], u: (f64, f64), alpha: f64) -> [f64; 3] {
+    let alpha = alpha.max(crate::brdf::ALPHA_MIN);
+    let norm3 = |a: [f64; 3]| {
+        let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let vh = norm3([alpha * v[0], alpha * v[1], v[2]]);
+    let lensq = vh[0] * vh[0] + vh[1] * vh[1];
+    let t1 = if lensq > 0.0 {
+        let inv = 1.0 / lensq.sqrt();
+        [-vh[1] * inv, vh[0] * inv, 0.0]
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    let t2 = [
+        vh[1] * t1[2] - vh[2] * t1[1],
+        vh[2] * t1[0] - vh[0] * t1[2],
+        vh[0] * t1[1] - vh[1] * t1[0],
+    ];
+    let r = u.0.sqrt();
+    let (sp, cp) = (2.0 * PI * u.1).sin_cos();
+    let p1 = r * cp;
+    let s = 0.5 * (1.0 + vh[2]);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sp;
+    let p3 = (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+    let nh = [
+        p1 * t1[0] + p2 * t2[0] + p3 * vh[0],
+        p1 * t1[1] + p2 * t2[1] + p3 * vh[1],
+        p1 * t1[2] + p2 * t2[2] + p3 * vh[2],
+    ];
+    norm3([alpha * nh[0], alpha * nh[1], nh[2].max(1e-12)])
+}
+
+/// Density (per solid angle of `h`) of [`ggx_visible_normal`].
+#[inline]
+pub fn ggx_visible_normal_pdf(nv: f64, nh: f64, vh: f64, alpha: f64) -> f64 {
+    crate::brdf::g1_smith(nv, alpha) * vh.max(0.0) * crate::brdf::d_ggx(nh, alpha) / nv
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

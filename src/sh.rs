@@ -122,7 +122,12 @@ mod tests {
             }
         }
         for k in 0..9 {
-            assert!((num[k] - exact[k]).abs() < 1e-5, "Y{k}: {} vs {}", num[k], exact[k]);
+            assert!(
+                (num[k] - exact[k]).abs() < 1e-5,
+                "Y{k}: {} vs {}",
+                num[k],
+                exact[k]
+            );
         }
     }
 }

@@ -14,7 +14,6 @@ fn encoding() -> Encoding {
     }
 }
 
-
 /// One cube level as an `N x 6N` RGB image.
 pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
     let n = cube.size;

@@ -37,30 +37,33 @@ pub struct Lut {
     pub data: Vec<[f32; 2]>,
 }
 
-/// `(A, B)` at one `n.v` and perceptual roughness, with `samples` Hammersley samples.
+/// `(A, B)` at one `n.v` and perceptual roughness, with `samples` Hammersley samples of
+/// GGX visible normals: each sample's weight `(f_s / F) n.l / pdf` is `G2 / G1(v)`, which
+/// stays in `[0, 1]`, so the estimate is stable at grazing angles and `A + B <= 1`.
 pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64; 2] {
     let nv = nv.clamp(1e-6, 1.0);
     let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
     let v = [(1.0 - nv * nv).max(0.0).sqrt(), 0.0, nv];
+    let g1v = brdf::g1_smith(nv, alpha);
     let (mut a, mut b) = (0.0, 0.0);
     for i in 0..samples {
-        let h = sampling::ggx_half_vector(sampling::hammersley(i, samples), alpha);
-        let vh = v[0] * h[0] + v[2] * h[2];
+        let h = sampling::ggx_visible_normal(v, sampling::hammersley(i, samples), alpha);
+        let vh = v[0] * h[0] + v[1] * h[1] + v[2] * h[2];
         let nl = 2.0 * vh * h[2] - v[2];
         if nl <= 0.0 || vh <= 0.0 {
             continue;
         }
-        let nh = h[2];
-        // (f_s / F) n.l / pdf(l), with pdf(l) = D n.h / (4 v.h).
-        let gv = match g {
+        // f_s n.l / pdf(l) with pdf(l) = G1(v) D / (4 n.v): the D and 4 n.v cancel.
+        let g2 = match g {
             GeometryTerm::SmithGgxCorrelated => {
-                4.0 * brdf::v_smith_correlated(nv, nl, alpha) * nl * vh / nh
+                4.0 * nv * nl * brdf::v_smith_correlated(nv, nl, alpha)
             }
-            GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha) * vh / (nh * nv),
+            GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha),
         };
+        let w = g2 / g1v;
         let fc = brdf::fresnel_weight(vh);
-        a += (1.0 - fc) * gv;
-        b += fc * gv;
+        a += (1.0 - fc) * w;
+        b += fc * w;
     }
     [a / samples as f64, b / samples as f64]
 }

@@ -115,8 +115,8 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
                             if f != face {
                                 continue;
                             }
-                            let t = &mut acc[cube::coord_to_texel(n, tc) * n
-                                + cube::coord_to_texel(n, sc)];
+                            let t = &mut acc
+                                [cube::coord_to_texel(n, tc) * n + cube::coord_to_texel(n, sc)];
                             for c in 0..3 {
                                 t[off + c] += omega * p[c] as f64;
                             }

@@ -9,8 +9,8 @@
 //! - the *bright set* exactly: every bright source pixel's kernel integral, over sub-cells
 //!   where the lobe is narrow next to the pixel, divided by the kernel's exact normaliser.
 
-use crate::bright::BrightSet;
 use crate::brdf;
+use crate::bright::BrightSet;
 use crate::cube::{self, Cube, SeamlessChain};
 use crate::sampling;
 use glam::Vec3;
@@ -39,7 +39,11 @@ fn samples(n: u32, alpha: f64, source_size: usize, lod_bias: f32) -> Vec<Sample>
         .filter_map(|i| {
             let h = sampling::ggx_half_vector(sampling::hammersley(i, n), alpha);
             // v = n = z: l = 2 (v.h) h - v
-            let l = [2.0 * h[2] * h[0], 2.0 * h[2] * h[1], 2.0 * h[2] * h[2] - 1.0];
+            let l = [
+                2.0 * h[2] * h[0],
+                2.0 * h[2] * h[1],
+                2.0 * h[2] * h[2] - 1.0,
+            ];
             if l[2] <= 0.0 {
                 return None;
             }
@@ -174,7 +178,12 @@ mod tests {
 
     #[test]
     fn tangent_frames_are_orthonormal_even_at_the_poles() {
-        for n in [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.3, -0.5, 0.81).normalize()] {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.5, 0.81).normalize(),
+        ] {
             let (t, b) = tangents(n);
             assert!(t.dot(b).abs() < 1e-6 && t.dot(n).abs() < 1e-6 && b.dot(n).abs() < 1e-6);
             assert!((t.length() - 1.0).abs() < 1e-6 && (b.length() - 1.0).abs() < 1e-6);

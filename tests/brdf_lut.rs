@@ -1,0 +1,68 @@
+//! The split-sum LUT against known values and limits.
+
+use iblbake::products::lut::{bake, integrate};
+use iblbake::GeometryTerm::{SchlickGgx, SmithGgxCorrelated};
+
+const N: u32 = 512; // the default samples per texel
+
+#[test]
+fn smooth_limit_is_schlick_fresnel_of_n_dot_v() {
+    for nv in [0.1, 0.3, 0.5, 0.8, 1.0] {
+        let [a, b] = integrate(nv, 0.01, N, SmithGgxCorrelated);
+        let f = (1.0f64 - nv).powi(5);
+        assert!((a - (1.0 - f)).abs() < 2e-3, "nv {nv}: A {a}");
+        assert!((b - f).abs() < 2e-3, "nv {nv}: B {b}");
+    }
+}
+
+#[test]
+fn correlated_smith_matches_published_values() {
+    let [a, b] = integrate(0.5, 0.5, N, SmithGgxCorrelated);
+    assert!(
+        (a - 0.8349).abs() < 2e-3 && (b - 0.0223).abs() < 2e-3,
+        "({a}, {b})"
+    );
+    let [a, _] = integrate(1.0, 1.0, N, SmithGgxCorrelated);
+    assert!((a - 0.3068).abs() < 2e-3, "A(1, 1) = {a}");
+}
+
+#[test]
+fn schlick_ggx_matches_published_values() {
+    let [a, b] = integrate(0.5, 0.5, N, SchlickGgx);
+    assert!(
+        (a - 0.7285).abs() < 2e-3 && (b - 0.0185).abs() < 2e-3,
+        "({a}, {b})"
+    );
+}
+
+#[test]
+fn lut_texels_sit_at_their_documented_axes() {
+    // Column i: n.v = (i + 0.5) / W; row j: r = (j + 0.5) / H.
+    let lut = bake(8, 4, N, SmithGgxCorrelated);
+    for j in 0..4 {
+        for i in 0..8 {
+            let want = integrate(
+                (i as f64 + 0.5) / 8.0,
+                (j as f64 + 0.5) / 4.0,
+                N,
+                SmithGgxCorrelated,
+            );
+            let got = lut.data[j * 8 + i];
+            assert!(
+                (got[0] as f64 - want[0]).abs() < 1e-6 && (got[1] as f64 - want[1]).abs() < 1e-6
+            );
+        }
+    }
+}
+
+#[test]
+fn lut_is_finite_bounded_and_energy_conserving() {
+    let lut = bake(64, 64, N, SmithGgxCorrelated);
+    for t in &lut.data {
+        assert!(t[0].is_finite() && t[1].is_finite());
+        assert!(
+            t[0] >= 0.0 && t[1] >= 0.0 && t[0] + t[1] <= 1.0 + 1e-3,
+            "{t:?}"
+        );
+    }
+}

@@ -1,0 +1,69 @@
+//! The specular chain against brute-force quadrature over every source pixel.
+
+mod common;
+use common::*;
+use iblbake::{bake, Options, Products};
+
+fn check_fixture(name: &str) {
+    let env = load_fixture(name);
+    let src = Source::from_env(&env);
+    let opts = Options {
+        products: Products::SPECULAR,
+        ..Options::default()
+    };
+    let baked = bake::bake(&env, &opts).unwrap();
+    let (plan, chain) = baked.specular.unwrap();
+    let src_mean = src.mean();
+    for (k, (level, cube)) in plan.iter().zip(&chain).enumerate() {
+        let mean = cube.mean();
+        let energy: Vec<f64> = (0..3).map(|c| mean[c] / src_mean[c]).collect();
+        if level.size >= 8 {
+            for e in &energy {
+                assert!(
+                    (e - 1.0).abs() < 0.01,
+                    "{name} level {k}: mean ratio {energy:?}"
+                );
+            }
+        }
+        if level.roughness < 0.2 - 1e-6 {
+            continue;
+        }
+        let picks = pick_texels(level.size, 256, k as u64 + 7);
+        let r = level.roughness as f64;
+        let err = compare(cube, &src, &picks, |d| src.specular(d, r));
+        eprintln!(
+            "{name} level {k} ({} px, r {:.1}, {} spp): rel RMSE {:.3}%, sun texel {:.3}%, energy {:.4?}",
+            level.size,
+            r,
+            level.samples,
+            100.0 * err.rel_rmse,
+            100.0 * err.sun_rel,
+            energy
+        );
+        assert!(
+            err.rel_rmse <= 0.02,
+            "{name} level {k}: rel RMSE {}",
+            err.rel_rmse
+        );
+        assert!(
+            err.sun_rel <= 0.05,
+            "{name} level {k}: sun texel {}",
+            err.sun_rel
+        );
+    }
+}
+
+#[test]
+fn sunrise_specular_levels_match_brute_force_within_two_percent() {
+    check_fixture("sunrise.exr");
+}
+
+#[test]
+fn interior_specular_levels_match_brute_force_within_two_percent() {
+    check_fixture("interior.exr");
+}
+
+#[test]
+fn studio_specular_levels_match_brute_force_within_two_percent() {
+    check_fixture("studio.exr");
+}
