@@ -1,0 +1,126 @@
+//! The `iblbake` binary: the commands the README shows, and one-line errors.
+
+mod common;
+use common::fixture;
+use std::process::Command;
+
+fn iblbake(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+#[test]
+fn bake_writes_every_product_and_a_manifest() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let input = fixture("sunrise.exr");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out,
+        "--size",
+        "32",
+        "--lut-size",
+        "16",
+        "--format",
+        "both",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "skybox.ktx2",
+        "specular.ktx2",
+        "irradiance.ktx2",
+        "brdf_lut.ktx2",
+        "bake.json",
+        "specular_mip0.exr",
+        "irradiance.exr",
+        "brdf_lut.exr",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("bake.json")).unwrap()).unwrap();
+    assert_eq!(m["input"]["width"], 1024);
+    assert!(
+        m["input"]["report"]["clamped_negative"].as_u64().unwrap() > 0,
+        "DWAB negatives counted"
+    );
+    let levels = m["products"]["specular"]["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 3); // 32, 16, 8
+    assert_eq!(levels[1]["roughness"], 0.5);
+    assert_eq!(
+        m["products"]["brdf_lut"]["geometry_term"],
+        "smith-ggx-correlated"
+    );
+    assert_eq!(
+        m["products"]["sh9"]["radiance"].as_array().unwrap().len(),
+        9
+    );
+    assert!(m["input"]["blake3"].as_str().unwrap().len() == 64);
+}
+
+#[test]
+fn bake_of_selected_products_writes_only_those() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("studio.exr");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        dir.path().to_str().unwrap(),
+        "--size",
+        "16",
+        "--products",
+        "specular,sh9",
+        "--format",
+        "exr",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| n.starts_with("specular_mip") || n == "bake.json"),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn lut_command_writes_a_ktx2_that_info_describes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("brdf_lut.ktx2");
+    let o = iblbake(&["lut", "-o", path.to_str().unwrap(), "--size", "32"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = iblbake(&["info", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(
+        text.contains("R16G16_SFLOAT") && text.contains("32 x 32"),
+        "{text}"
+    );
+    assert!(
+        text.contains("KTXorientation") && text.contains("rd"),
+        "{text}"
+    );
+}
+
+#[test]
+fn missing_input_fails_with_one_line_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = iblbake(&[
+        "bake",
+        "no/such/env.exr",
+        "-o",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("no/such/env.exr"), "{err}");
+}

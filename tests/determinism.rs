@@ -1,0 +1,117 @@
+//! The same bytes whatever the thread count, and a failed bake loses nothing.
+
+mod common;
+use common::fixture;
+use iblbake::{Bake, Options, OutputFormat, Products};
+
+fn opts(threads: usize) -> Options {
+    Options {
+        size: 32,
+        irradiance_size: 8,
+        lut_size: 16,
+        format: OutputFormat::Both,
+        threads: Some(threads),
+        ..Options::default()
+    }
+}
+
+fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().into_string().unwrap(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+fn without_timings(json: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(json).unwrap();
+    v.as_object_mut().unwrap().remove("timings_ms");
+    v
+}
+
+#[test]
+fn outputs_are_byte_identical_at_1_2_and_16_threads() {
+    let input = fixture("sunrise.exr");
+    let runs: Vec<_> = [1, 2, 16]
+        .iter()
+        .map(|&t| {
+            let dir = tempfile::tempdir().unwrap();
+            Bake::new(&input)
+                .out_dir(dir.path())
+                .options(opts(t))
+                .run()
+                .unwrap();
+            (dir, t)
+        })
+        .collect();
+    let base = files(runs[0].0.path());
+    for (dir, t) in &runs[1..] {
+        let other = files(dir.path());
+        assert_eq!(base.len(), other.len());
+        for ((na, a), (nb, b)) in base.iter().zip(&other) {
+            assert_eq!(na, nb);
+            if na == "bake.json" {
+                assert_eq!(
+                    without_timings(a),
+                    without_timings(b),
+                    "bake.json at {t} threads"
+                );
+            } else {
+                assert!(a == b, "{na} differs at {t} threads");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_failed_bake_leaves_the_earlier_outputs_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    Bake::new(fixture("studio.exr"))
+        .out_dir(dir.path())
+        .options(opts(2))
+        .run()
+        .unwrap();
+    let before = files(dir.path());
+    // Same directory, an input that fails to decode: nothing may change.
+    let bad = dir.path().join("broken.exr");
+    let mut bytes = std::fs::read(fixture("studio.exr")).unwrap();
+    bytes.truncate(bytes.len() / 2);
+    std::fs::write(&bad, &bytes).unwrap();
+    let err = Bake::new(&bad)
+        .out_dir(dir.path())
+        .options(opts(2))
+        .run()
+        .unwrap_err();
+    assert!(err.to_string().contains("broken.exr"), "{err}");
+    std::fs::remove_file(&bad).unwrap();
+    assert_eq!(before, files(dir.path()));
+}
+
+#[test]
+fn a_bake_never_overwrites_its_own_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("specular_mip0.exr");
+    std::fs::copy(fixture("studio.exr"), &input).unwrap();
+    let o = Options {
+        products: Products::SPECULAR,
+        format: OutputFormat::Exr,
+        ..opts(2)
+    };
+    let err = Bake::new(&input)
+        .out_dir(dir.path())
+        .options(o)
+        .run()
+        .unwrap_err();
+    assert!(err.to_string().contains("overwrite"), "{err}");
+    assert_eq!(
+        std::fs::read(&input).unwrap(),
+        std::fs::read(fixture("studio.exr")).unwrap()
+    );
+}
