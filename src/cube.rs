@@ -174,7 +174,7 @@ impl Cube {
     /// This level followed by its box-filtered mips, halving down to 1 texel.
     pub fn mip_chain(self) -> Vec<Cube> {
         let mut chain = vec![self];
-        while chain.last().map_or(false, |c| c.size > 1) {
+        while chain.last().is_some_and(|c| c.size > 1) {
             let next = chain.last().map(|c| c.downsample((c.size / 2).max(1)));
             chain.extend(next);
         }
@@ -190,14 +190,15 @@ pub struct SeamlessChain {
 
 struct Padded {
     size: usize,
-    data: Vec<Rgb>,
+    /// RGB plus a pad lane, so a texel is one aligned 16-byte load.
+    data: Vec<glam::Vec4>,
 }
 
 impl Padded {
     fn new(cube: &Cube) -> Self {
         let n = cube.size;
         let s = n + 2;
-        let mut data = vec![[0.0; 3]; FACES * s * s];
+        let mut data = vec![glam::Vec4::ZERO; FACES * s * s];
         for face in 0..FACES {
             for j in 0..s {
                 for i in 0..s {
@@ -209,15 +210,15 @@ impl Padded {
                         let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
                         cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
                     };
-                    data[(face * s + j) * s + i] = t;
+                    data[(face * s + j) * s + i] = Vec3::from_array(t).extend(0.0);
                 }
             }
         }
         Padded { size: n, data }
     }
 
-    #[inline]
-    fn bilinear(&self, face: usize, sc: f32, tc: f32) -> Vec3 {
+    #[inline(always)]
+    fn bilinear(&self, face: usize, sc: f32, tc: f32) -> glam::Vec4 {
         let n = self.size as f32;
         let s = self.size + 2;
         let fx = ((sc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
@@ -225,9 +226,9 @@ impl Padded {
         let (x0, y0) = (fx as usize, fy as usize);
         let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
         let base = (face * s + y0) * s + x0;
-        let p = |k: usize| Vec3::from_array(self.data[k]);
-        let top = p(base).lerp(p(base + 1), ax);
-        let bottom = p(base + s).lerp(p(base + s + 1), ax);
+        let d = &self.data;
+        let top = d[base].lerp(d[base + 1], ax);
+        let bottom = d[base + s].lerp(d[base + s + 1], ax);
         top.lerp(bottom, ay)
     }
 }
@@ -259,11 +260,12 @@ impl SeamlessChain {
         let l0 = lod as usize;
         let t = lod - l0 as f32;
         let a = self.levels[l0].bilinear(face, sc, tc);
-        if t > 0.0 {
+        let v = if t > 0.0 {
             a.lerp(self.levels[l0 + 1].bilinear(face, sc, tc), t)
         } else {
             a
-        }
+        };
+        v.truncate()
     }
 }
 

@@ -1,0 +1,39 @@
+//! `cargo xtask test`: the whole test suite, as CI runs it: formatting, clippy with warnings
+//! denied, then every test of the workspace in release (the brute-force references are heavy).
+
+use crate::root;
+use std::process::Command;
+
+fn step(name: &str, args: &[&str]) -> Result<(), String> {
+    println!("==> cargo {}", args.join(" "));
+    let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(args)
+        .current_dir(root())
+        .status()
+        .map_err(|e| format!("{name}: cannot run cargo: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{name} failed ({status})"))
+    }
+}
+
+pub fn run(args: &[String]) -> Result<(), String> {
+    if !args.is_empty() {
+        return Err("usage: cargo xtask test".into());
+    }
+    step("fmt", &["fmt", "--all", "--", "--check"])?;
+    step(
+        "clippy",
+        &[
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ],
+    )?;
+    step("tests", &["test", "--release", "--workspace"])?;
+    Ok(())
+}
