@@ -28,7 +28,10 @@ pub struct Options {
     pub quality: Quality,
     /// Explicit samples per specular level (overrides `quality`; level 0 ignores it).
     pub samples: Option<Vec<u32>>,
-    /// Added to every sample's source mip level (filtered importance sampling).
+    /// Filtered importance sampling: each sample reads the source mip matching its solid
+    /// angle (off: every sample reads the finest level, plain importance sampling).
+    pub filtered: bool,
+    /// Added to every sample's source mip level.
     pub lod_bias: f32,
     /// A source pixel is integrated exactly when its luminance exceeds this many times the
     /// mean (0 disables the bright set).
@@ -63,6 +66,7 @@ impl Default for Options {
             specular_levels: 0,
             quality: Quality::Default,
             samples: None,
+            filtered: true,
             lod_bias: 0.0,
             bright_factor: bright::DEFAULT_FACTOR,
             irradiance_size: 32,
@@ -255,7 +259,10 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
             &lookup,
             bright,
             (env.width, env.height),
-            opts.lod_bias,
+            specular::Lookup {
+                filtered: opts.filtered,
+                lod_bias: opts.lod_bias,
+            },
         );
         specular = Some((plan, chain));
         timings.specular_ms = ms(t);

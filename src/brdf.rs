@@ -10,7 +10,9 @@ pub const ALPHA_MIN: f64 = 1e-4;
 #[inline]
 pub fn d_ggx(nh: f64, alpha: f64) -> f64 {
     let a2 = (alpha * alpha).max(ALPHA_MIN * ALPHA_MIN);
-    let t = nh * nh * (a2 - 1.0) + 1.0;
+    // 1 - nh^2 (1 - a2), arranged so it cannot cancel to 0 when nh -> 1 and a2 -> 0.
+    let nh2 = (nh * nh).min(1.0);
+    let t = (1.0 - nh2) + nh2 * a2;
     a2 / (PI * t * t)
 }
 
@@ -22,7 +24,9 @@ pub fn specular_kernel(c: f32, alpha: f32) -> f32 {
         return 0.0;
     }
     let a2 = (alpha * alpha).max((ALPHA_MIN * ALPHA_MIN) as f32);
-    let t = 0.5 * (1.0 + c) * (a2 - 1.0) + 1.0;
+    let c = c.min(1.0);
+    // 1 - (n.h)^2 (1 - a2) with (n.h)^2 = (1 + c) / 2, in a form that cannot cancel to 0.
+    let t = 0.5 * (1.0 - c) + 0.5 * (1.0 + c) * a2;
     a2 / (std::f32::consts::PI * t * t) * c
 }
 

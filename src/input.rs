@@ -44,6 +44,7 @@ pub struct InputReport {
 }
 
 /// The source file's bytes together with the decoded, validated environment.
+#[derive(Debug)]
 pub struct Loaded {
     /// The validated environment.
     pub env: Environment,
@@ -149,8 +150,18 @@ pub fn load(path: &Path, policy: NonFinitePolicy) -> Result<Loaded> {
     Ok(Loaded { env, report, bytes })
 }
 
-/// Decodes image bytes (no validation); `path` names the file in errors.
+/// Decodes image bytes (no validation); `path` names the file in errors. A decoder that
+/// panics on damaged data is caught and reported as a decode error.
 pub fn decode(path: &Path, bytes: &[u8]) -> Result<Environment> {
+    std::panic::catch_unwind(|| decode_unguarded(path, bytes)).unwrap_or_else(|_| {
+        Err(decode_err(
+            path,
+            "damaged image data (the decoder gave up on it)",
+        ))
+    })
+}
+
+fn decode_unguarded(path: &Path, bytes: &[u8]) -> Result<Environment> {
     if bytes.is_empty() {
         return Err(decode_err(path, "file is empty"));
     }

@@ -42,6 +42,23 @@ enum Format {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum PrecisionArg {
+    Half,
+    Float32,
+    Rgb9e5,
+}
+
+impl From<PrecisionArg> for Precision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::Half => Precision::Half,
+            PrecisionArg::Float32 => Precision::Float,
+            PrecisionArg::Rgb9e5 => Precision::Rgb9e5,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum QualityArg {
     Draft,
     Default,
@@ -75,6 +92,9 @@ enum Command {
         /// Samples per specular level, comma-separated (level 0 ignored).
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
+        /// Plain importance sampling: every sample reads the finest source level.
+        #[arg(long)]
+        no_filtered: bool,
         /// Source mip bias of filtered importance sampling.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         lod_bias: f32,
@@ -93,9 +113,9 @@ enum Command {
         /// Geometry term of the LUT.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
         geometry: Geometry,
-        /// Write KTX2 as 32-bit float instead of half.
-        #[arg(long)]
-        float32: bool,
+        /// KTX2 texel precision (rgb9e5: cube products only; the LUT stays half).
+        #[arg(long, value_enum, default_value = "half")]
+        precision: PrecisionArg,
         /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
         #[arg(long)]
         replace_nonfinite: bool,
@@ -117,9 +137,9 @@ enum Command {
         /// Geometry term.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
         geometry: Geometry,
-        /// 32-bit float instead of half (KTX2).
-        #[arg(long)]
-        float32: bool,
+        /// KTX2 texel precision (half or float32).
+        #[arg(long, value_enum, default_value = "half")]
+        precision: PrecisionArg,
     },
     /// Describe a KTX2 or EXR file.
     Info {
@@ -139,14 +159,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn precision(float32: bool) -> Precision {
-    if float32 {
-        Precision::Float
-    } else {
-        Precision::Half
-    }
-}
-
 fn run(cmd: Command) -> Result<(), String> {
     match cmd {
         Command::Bake {
@@ -158,13 +170,14 @@ fn run(cmd: Command) -> Result<(), String> {
             levels,
             quality,
             samples,
+            no_filtered,
             lod_bias,
             bright_factor,
             irradiance_size,
             lut_size,
             lut_samples,
             geometry,
-            float32,
+            precision,
             replace_nonfinite,
             threads,
         } => {
@@ -175,7 +188,7 @@ fn run(cmd: Command) -> Result<(), String> {
                     Format::Exr => OutputFormat::Exr,
                     Format::Both => OutputFormat::Both,
                 },
-                precision: precision(float32),
+                precision: precision.into(),
                 size,
                 specular_levels: levels,
                 quality: match quality {
@@ -188,6 +201,7 @@ fn run(cmd: Command) -> Result<(), String> {
                     v.extend(s);
                     v
                 }),
+                filtered: !no_filtered,
                 lod_bias,
                 bright_factor,
                 irradiance_size,
@@ -215,14 +229,14 @@ fn run(cmd: Command) -> Result<(), String> {
             size,
             samples,
             geometry,
-            float32,
+            precision,
         } => {
             let lut = iblbake::products::lut::bake(size, size, samples, geometry.into());
             let bytes = if out.extension().is_some_and(|e| e == "exr") {
                 iblbake::encode::exr::encode_rg(size, size, &lut.data, &out)
                     .map_err(|e| e.to_string())?
             } else {
-                output::lut_ktx2(&lut, precision(float32)).0
+                output::lut_ktx2(&lut, precision.into()).0
             };
             let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
             let name = out

@@ -20,8 +20,8 @@ pub struct Manifest {
     pub options: Options,
     /// Each product made, with its files.
     pub products: ProductsInfo,
-    /// Values clamped to the half-float range (65504) across all KTX2 files.
-    pub half_overflow_clamped: u64,
+    /// Values clamped to the storage range (half: 65504, RGB9E5: 65408) across all KTX2 files.
+    pub overflow_clamped: u64,
     /// Wall time per step (the one part of the manifest that changes between runs).
     pub timings_ms: Timings,
 }

@@ -63,8 +63,17 @@ impl Staging {
         Ok(())
     }
 
-    /// Renames every staged file into place, in the order added.
+    /// Renames every staged file into place, in the order added. Destinations that could not
+    /// be replaced (a directory in the way) fail the commit before anything is renamed.
     pub fn commit(mut self) -> Result<Vec<PathBuf>> {
+        for (_, dest) in &self.staged {
+            if dest.is_dir() {
+                return Err(Error::Write {
+                    path: dest.clone(),
+                    source: std::io::Error::other("a directory is in the way"),
+                });
+            }
+        }
         let mut done = Vec::new();
         for (tmp, dest) in &self.staged {
             std::fs::rename(tmp, dest).map_err(|source| Error::Write {
@@ -314,7 +323,7 @@ pub fn write(
         }),
         options: opts.clone(),
         products,
-        half_overflow_clamped: clamped,
+        overflow_clamped: clamped,
         timings_ms: baked.timings.clone(),
     };
     let json = serde_json::to_vec_pretty(&manifest).map_err(|e| Error::Encode {

@@ -115,3 +115,45 @@ fn a_bake_never_overwrites_its_own_input() {
         std::fs::read(fixture("studio.exr")).unwrap()
     );
 }
+
+#[test]
+fn a_bake_failing_halfway_through_writing_leaves_the_earlier_outputs_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    Bake::new(fixture("studio.exr"))
+        .out_dir(dir.path())
+        .options(opts(2))
+        .run()
+        .unwrap();
+    // Something in the way of one output: the bake computes and stages everything, then
+    // cannot put irradiance.ktx2 in place.
+    std::fs::remove_file(dir.path().join("irradiance.ktx2")).unwrap();
+    std::fs::create_dir(dir.path().join("irradiance.ktx2")).unwrap();
+    let before = files_except_dirs(dir.path());
+    let err = Bake::new(fixture("sunrise.exr"))
+        .out_dir(dir.path())
+        .options(opts(2))
+        .run()
+        .unwrap_err();
+    assert!(err.to_string().contains("irradiance.ktx2"), "{err}");
+    assert_eq!(
+        before,
+        files_except_dirs(dir.path()),
+        "earlier files changed or temporaries left"
+    );
+}
+
+fn files_except_dirs(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.path().is_file())
+        .map(|e| {
+            (
+                e.file_name().into_string().unwrap(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}

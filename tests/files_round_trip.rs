@@ -42,6 +42,7 @@ fn check_cube_ktx2(path: &std::path::Path, chain: &[iblbake::cube::Cube], precis
     let want = match precision {
         Precision::Half => ktx2::Format::R16G16B16A16_SFLOAT,
         Precision::Float => ktx2::Format::R32G32B32A32_SFLOAT,
+        Precision::Rgb9e5 => unreachable!("checked by its own test"),
     };
     assert_eq!(h.format, Some(want));
     assert_eq!(h.face_count, 6);
@@ -70,7 +71,7 @@ fn check_cube_ktx2(path: &std::path::Path, chain: &[iblbake::cube::Cube], precis
             for c in 0..4 {
                 let got = match precision {
                     Precision::Half => half_at(level.data, 4 * i + c),
-                    Precision::Float => f32_at(level.data, 4 * i + c),
+                    Precision::Float | Precision::Rgb9e5 => f32_at(level.data, 4 * i + c),
                 };
                 let want = if c == 3 { 1.0 } else { t[c] };
                 let tol = if precision == Precision::Half {
@@ -208,4 +209,38 @@ fn cube_faces_follow_the_conventions_orientation() {
             }
         }
     }
+}
+
+#[test]
+fn rgb9e5_ktx2_cubemaps_read_back_within_shared_exponent_precision() {
+    let opts = small(OutputFormat::Ktx2, Precision::Rgb9e5);
+    let (dir, baked) = bake_fixture(&opts);
+    let bytes = std::fs::read(dir.path().join("specular.ktx2")).unwrap();
+    let r = ktx2::Reader::new(&bytes).unwrap();
+    assert_eq!(
+        r.header().format,
+        Some(ktx2::Format::E5B9G9R9_UFLOAT_PACK32)
+    );
+    assert_eq!(r.header().type_size, 4);
+    let (_, chain) = baked.specular.as_ref().unwrap();
+    for (level, cube) in r.levels().zip(chain) {
+        assert_eq!(level.data.len(), 6 * cube.size * cube.size * 4);
+        for (i, t) in cube.data.iter().enumerate() {
+            let w = u32::from_le_bytes(level.data[4 * i..4 * i + 4].try_into().unwrap());
+            let got = iblbake::encode::packed::unpack_rgb9e5(w);
+            let maxc = t.iter().cloned().fold(0.0f32, f32::max);
+            for c in 0..3 {
+                assert!(
+                    (got[c] - t[c]).abs() <= maxc / 512.0 + 1e-7,
+                    "{got:?} vs {t:?}"
+                );
+            }
+        }
+    }
+    // The LUT stays half float under rgb9e5.
+    let lut = std::fs::read(dir.path().join("brdf_lut.ktx2")).unwrap();
+    assert_eq!(
+        ktx2::Reader::new(&lut).unwrap().header().format,
+        Some(ktx2::Format::R16G16_SFLOAT)
+    );
 }

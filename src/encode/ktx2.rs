@@ -2,16 +2,28 @@
 //! are used here to write). Uncompressed, no supercompression; levels stored smallest first,
 //! each aligned to the texel size; `KTXorientation = rd` and `KTXwriter` set.
 
-use super::{half::extend_half, ImageData, Precision};
+use super::{half::extend_half, packed::extend_rgb9e5, ImageData, Precision};
 use ktx2::{Format, Header, Index, LevelIndex};
 
 /// The VkFormat of `channels` (2 or 4) float channels at `precision`.
 pub fn format(channels: usize, precision: Precision) -> Format {
     match (channels, precision) {
-        (2, Precision::Half) => Format::R16G16_SFLOAT,
         (2, Precision::Float) => Format::R32G32_SFLOAT,
+        (2, _) => Format::R16G16_SFLOAT,
         (_, Precision::Half) => Format::R16G16B16A16_SFLOAT,
         (_, Precision::Float) => Format::R32G32B32A32_SFLOAT,
+        (_, Precision::Rgb9e5) => Format::E5B9G9R9_UFLOAT_PACK32,
+    }
+}
+
+/// Bytes per texel of [`format`]`(channels, precision)`.
+pub fn texel_bytes(channels: usize, precision: Precision) -> usize {
+    match (channels, precision) {
+        (2, Precision::Float) => 8,
+        (2, _) => 4,
+        (_, Precision::Half) => 8,
+        (_, Precision::Float) => 16,
+        (_, Precision::Rgb9e5) => 4,
     }
 }
 
@@ -59,8 +71,8 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
     let levels = image.levels.len();
     let dfd_offset = Header::LENGTH + levels * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
-    let texel = image.channels * if precision == Precision::Half { 2 } else { 4 };
-    let align = texel.max(4);
+    let align = texel_bytes(image.channels, precision).max(4);
+    let packed = precision == Precision::Rgb9e5 && image.channels == 4;
 
     // Level payloads, smallest level first in the file.
     let mut body = Vec::new();
@@ -84,13 +96,14 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
         pad_to(&mut body, align);
         let start = body.len();
         let values = &image.levels[k];
-        match precision {
-            Precision::Half => clamped += extend_half(&mut body, values),
-            Precision::Float => {
-                for v in values {
-                    body.extend_from_slice(&v.to_le_bytes());
-                }
+        if packed {
+            clamped += extend_rgb9e5(&mut body, values);
+        } else if precision == Precision::Float {
+            for v in values {
+                body.extend_from_slice(&v.to_le_bytes());
             }
+        } else {
+            clamped += extend_half(&mut body, values);
         }
         let len = (body.len() - start) as u64;
         index[k] = LevelIndex {

@@ -3,6 +3,7 @@
 pub mod exr;
 pub mod half;
 pub mod ktx2;
+pub mod packed;
 
 /// Storage precision of an output's texels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -13,6 +14,9 @@ pub enum Precision {
     Half,
     /// IEEE single float.
     Float,
+    /// Shared-exponent RGB9E5 for cube products (4 bytes a texel, no alpha, no negatives;
+    /// above 65408 clamped and counted). Two-channel images (the LUT) fall back to half.
+    Rgb9e5,
 }
 
 /// Texel data of one image product, finest level first: each level is

@@ -12,6 +12,96 @@ pub struct Sh9 {
     pub radiance: [[f64; 3]; 9],
     /// `E_i = a_l L_i`: `Σ E_i Y_i(d)` approximates the irradiance product at `d`.
     pub irradiance: [[f64; 3]; 9],
+    /// Smallest value of the unwindowed irradiance reconstruction over the sphere, per channel
+    /// (negative where SH9 rings below zero).
+    pub irradiance_min: [f64; 3],
+    /// The windowed irradiance set, whose reconstruction is non-negative everywhere.
+    pub windowed: Windowed,
+}
+
+/// Irradiance coefficients damped band by band, `w_l = exp(-gamma l (l + 1))`, with the
+/// smallest `gamma` (found by bisection) for which the reconstruction is non-negative.
+/// Band 0 is untouched, so the mean irradiance is unchanged.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Windowed {
+    /// The window's formula.
+    pub window: &'static str,
+    /// The strength chosen.
+    pub gamma: f64,
+    /// `w_0, w_1, w_2`.
+    pub band_factors: [f64; 3],
+    /// `w_l E_i`.
+    pub irradiance: [[f64; 3]; 9],
+    /// Smallest value of the windowed reconstruction over the sphere, per channel.
+    pub irradiance_min: [f64; 3],
+}
+
+/// Directions the reconstruction's minimum is searched over: a 256 x 128 lat-long grid.
+fn search_directions() -> Vec<glam::DVec3> {
+    let (w, h) = (256, 128);
+    (0..w * h)
+        .map(|i| equirect::pixel_dir(w, h, i % w, i / w))
+        .collect()
+}
+
+/// Per-channel minimum of `Σ c_i Y_i(d)` over `dirs`.
+pub fn reconstruction_min(coeffs: &[[f64; 3]; 9], dirs: &[glam::DVec3]) -> [f64; 3] {
+    let mut m = [f64::INFINITY; 3];
+    for d in dirs {
+        let v = sh::evaluate(coeffs, *d);
+        for c in 0..3 {
+            m[c] = m[c].min(v[c]);
+        }
+    }
+    m
+}
+
+fn apply_window(coeffs: &[[f64; 3]; 9], gamma: f64) -> ([f64; 3], [[f64; 3]; 9]) {
+    let w = [0.0f64, 2.0, 6.0].map(|ll1| (-gamma * ll1).exp());
+    let mut out = *coeffs;
+    for (i, c) in out.iter_mut().enumerate() {
+        for v in c.iter_mut() {
+            *v *= w[sh::band(i)];
+        }
+    }
+    (w, out)
+}
+
+/// The windowed irradiance set for `irradiance` (see [`Windowed`]).
+pub fn window(irradiance: &[[f64; 3]; 9]) -> Windowed {
+    let dirs = search_directions();
+    // Keep a margin above zero on the grid so the minimum between grid points stays >= 0.
+    let floor = 1e-3 * irradiance[0].iter().cloned().fold(0.0, f64::max).max(0.0) * sh::C0;
+    let ok = |g: f64| {
+        let (_, c) = apply_window(irradiance, g);
+        reconstruction_min(&c, &dirs).iter().all(|m| *m >= floor)
+    };
+    let gamma = if ok(0.0) {
+        0.0
+    } else {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        while !ok(hi) && hi < 1e6 {
+            lo = hi;
+            hi *= 2.0;
+        }
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if ok(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    };
+    let (band_factors, coeffs) = apply_window(irradiance, gamma);
+    Windowed {
+        window: "w_l = exp(-gamma l (l + 1)), smallest gamma with a non-negative reconstruction",
+        gamma,
+        band_factors,
+        irradiance_min: reconstruction_min(&coeffs, &dirs),
+        irradiance: coeffs,
+    }
 }
 
 /// Projects `env` onto the SH9 basis.
@@ -42,5 +132,7 @@ pub fn project(env: &Environment) -> Sh9 {
     Sh9 {
         radiance,
         irradiance,
+        irradiance_min: reconstruction_min(&irradiance, &search_directions()),
+        windowed: window(&irradiance),
     }
 }

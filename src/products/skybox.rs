@@ -2,8 +2,10 @@
 //!
 //! Every source pixel is split into sub-cells no wider than a third of the smallest cube
 //! texel; each sub-cell's exact solid angle carries its radiance to the texel its centre
-//! falls in, and a texel is the solid-angle-weighted mean of what it received. A sun of a few
-//! pixels therefore keeps its energy, which point sampling would not.
+//! falls in. A texel is the solid-angle-weighted mean of the ordinary sub-cells it received
+//! (so a constant source comes back exactly) plus the energy of the bright-set sub-cells it
+//! received divided by its exact solid angle (so a sun of a few pixels keeps its energy
+//! exactly, which neither point sampling nor a weight-normalised splat would).
 //!
 //! The same pass also yields the *dim* cube: the resample without the bright set, which is
 //! what the specular and irradiance filters read (the bright pixels they add exactly).
@@ -131,12 +133,16 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
 
     let mut skybox = Cube::filled(n, [0.0; 3]);
     let mut dim = Cube::filled(n, [0.0; 3]);
+    let face_omega = cube::face_solid_angles(n);
     for (face, acc) in faces.iter().enumerate() {
         for (k, t) in acc.iter().enumerate() {
             let idx = face * n * n + k;
             if t[6] > 0.0 {
+                // Dim part: mean over the sub-cells received (exact for a constant source).
+                // Bright part: energy over the texel's exact solid angle (exact in energy).
+                let omega = face_omega[k];
                 dim.data[idx] = [0, 1, 2].map(|c| (t[c] / t[6]) as f32);
-                skybox.data[idx] = [0, 1, 2].map(|c| ((t[c] + t[3 + c]) / t[6]) as f32);
+                skybox.data[idx] = [0, 1, 2].map(|c| (t[c] / t[6] + t[3 + c] / omega) as f32);
             } else {
                 // The source is coarser than the sub-cell cap: take the pixel under the centre.
                 let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();

@@ -33,7 +33,17 @@ struct Sample {
     lod: f32,
 }
 
-fn samples(n: u32, alpha: f64, source_size: usize, lod_bias: f32) -> Vec<Sample> {
+/// How samples choose the source level they read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lookup {
+    /// Filtered importance sampling (the level matching the sample's solid angle) or not
+    /// (the finest level).
+    pub filtered: bool,
+    /// Added to the level.
+    pub lod_bias: f32,
+}
+
+fn samples(n: u32, alpha: f64, source_size: usize, lookup: Lookup) -> Vec<Sample> {
     let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size * source_size) as f64);
     (0..n)
         .filter_map(|i| {
@@ -49,7 +59,12 @@ fn samples(n: u32, alpha: f64, source_size: usize, lod_bias: f32) -> Vec<Sample>
             }
             let pdf = sampling::ggx_reflected_pdf(h[2], h[2], alpha);
             let sample_omega = 1.0 / (n as f64 * pdf);
-            let lod = 0.5 * (sample_omega / texel_omega).log2() as f32 + lod_bias;
+            let fis = if lookup.filtered {
+                0.5 * (sample_omega / texel_omega).log2() as f32
+            } else {
+                0.0
+            };
+            let lod = fis + lookup.lod_bias;
             Some(Sample {
                 dir: Vec3::new(l[0] as f32, l[1] as f32, l[2] as f32),
                 weight: l[2] as f32,
@@ -133,7 +148,7 @@ pub fn prefilter(
     dim: &SeamlessChain,
     bright: &BrightSet,
     source: (usize, usize),
-    lod_bias: f32,
+    lookup: Lookup,
 ) -> Vec<Cube> {
     plan.iter()
         .map(|level| {
@@ -145,18 +160,18 @@ pub fn prefilter(
                     .cloned()
                     .unwrap_or_else(|| skybox[0].downsample(level.size));
             }
-            let set = samples(level.samples, alpha, dim.base_size(), lod_bias);
-            let wsum: f32 = set.iter().map(|s| s.weight).sum();
+            let set = samples(level.samples, alpha, dim.base_size(), lookup);
+            let wsum: f64 = set.iter().map(|s| s.weight as f64).sum();
             let term = BrightTerm::new(bright, source.0, source.1, alpha);
             Cube::from_fn(level.size, |face, col, row| {
                 let d = cube::texel_dir(face, level.size, col, row);
                 let (t, b) = tangents(d);
-                let mut acc = Vec3::ZERO;
+                let mut acc = glam::DVec3::ZERO;
                 for s in &set {
                     let l = t * s.dir.x + b * s.dir.y + d * s.dir.z;
-                    acc += dim.sample(l, s.lod) * s.weight;
+                    acc += (dim.sample(l, s.lod) * s.weight).as_dvec3();
                 }
-                let v = acc / wsum + term.eval(d);
+                let v = (acc / wsum).as_vec3() + term.eval(d);
                 v.to_array()
             })
         })
