@@ -7,6 +7,7 @@ use crate::cube::{Cube, SeamlessChain};
 use crate::error::{Error, Result};
 use crate::input::{Environment, NonFinitePolicy};
 use crate::products::{irradiance, lut, sh9, skybox, specular};
+use crate::sampling::Sequence;
 use crate::{GeometryTerm, OutputFormat, Precision, Products, Quality};
 use std::time::Instant;
 
@@ -33,6 +34,13 @@ pub struct Options {
     pub filtered: bool,
     /// Added to every sample's source mip level.
     pub lod_bias: f32,
+    /// The point set of the specular samples.
+    pub sequence: Sequence,
+    /// A different random shift of the point set for every texel.
+    pub per_texel_rotation: bool,
+    /// Target relative RMSE per specular level: each level doubles its samples (from the
+    /// preset's count) until its error estimate is at most this.
+    pub max_error: Option<f64>,
     /// A source pixel is integrated exactly when its luminance exceeds this many times the
     /// mean (0 disables the bright set).
     pub bright_factor: f64,
@@ -68,6 +76,9 @@ impl Default for Options {
             samples: None,
             filtered: true,
             lod_bias: 0.0,
+            sequence: Sequence::Hammersley,
+            per_texel_rotation: false,
+            max_error: None,
             bright_factor: bright::DEFAULT_FACTOR,
             irradiance_size: 32,
             lut_size: 128,
@@ -133,7 +144,22 @@ impl Options {
         if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
             return bad("--lod-bias and --bright-factor must be finite".into());
         }
+        if let Some(e) = self.max_error {
+            if !(e > 0.0 && e < 1.0) {
+                return bad(format!("--max-error {e} is outside (0, 1)"));
+            }
+        }
         Ok(())
+    }
+
+    /// The specular sampling method these options select.
+    pub fn method(&self) -> specular::Method {
+        specular::Method {
+            filtered: self.filtered,
+            lod_bias: self.lod_bias,
+            sequence: self.sequence,
+            per_texel_rotation: self.per_texel_rotation,
+        }
     }
 
     /// The specular chain: size, roughness (linear `k / (levels - 1)`) and samples per level.
@@ -185,8 +211,10 @@ pub struct Timings {
 pub struct Baked {
     /// The skybox chain (finest first), when asked for or needed.
     pub skybox: Option<Vec<Cube>>,
-    /// The specular chain and its plan.
+    /// The specular chain and its plan (with the samples each level used).
     pub specular: Option<(Vec<specular::LevelPlan>, Vec<Cube>)>,
+    /// Per specular level: samples and estimated error.
+    pub specular_reports: Vec<specular::LevelReport>,
     /// The irradiance cube.
     pub irradiance: Option<Cube>,
     /// SH9 coefficients.
@@ -197,6 +225,17 @@ pub struct Baked {
     pub bright: Option<BrightSet>,
     /// Time per step.
     pub timings: Timings,
+}
+
+/// Face size of the resample the filters read: `size` doubled until it resolves the source
+/// (a quarter of its width, which matches the lat-long pixel at the equator), at most 1024
+/// unless `size` is larger. The skybox is this chain from `size` down, so nothing is made twice.
+pub fn source_size(size: usize, source_width: usize) -> usize {
+    let mut s = size;
+    while s < source_width / 4 && s * 2 <= 1024 {
+        s *= 2;
+    }
+    s
 }
 
 fn ms(t: Instant) -> f64 {
@@ -234,7 +273,7 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
         } else {
             BrightSet::none(env)
         };
-        let r = skybox::resample(env, &bright, opts.size);
+        let r = skybox::resample(env, &bright, source_size(opts.size, env.width));
         let skybox_chain = r.skybox.mip_chain();
         let dim_chain = r.dim.mip_chain();
         (Some(bright), Some(skybox_chain), Some(dim_chain))
@@ -244,6 +283,7 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
     timings.resample_ms = ms(t);
 
     let mut specular = None;
+    let mut specular_reports = Vec::new();
     if p.contains(Products::SPECULAR) {
         let t = Instant::now();
         let plan = opts.specular_plan();
@@ -253,17 +293,37 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
             bright.as_ref().expect("cube made"),
         );
         let lookup = SeamlessChain::new(dim);
-        let chain = specular::prefilter(
-            &plan,
-            sky,
-            &lookup,
+        let src = specular::Sources {
+            skybox: sky,
+            dim: &lookup,
             bright,
-            (env.width, env.height),
-            specular::Lookup {
-                filtered: opts.filtered,
-                lod_bias: opts.lod_bias,
-            },
-        );
+            source: (env.width, env.height),
+        };
+        let method = opts.method();
+        let levels: Vec<(Cube, specular::LevelReport)> = match opts.max_error {
+            None => specular::prefilter(&plan, &src, &method),
+            Some(target) => plan
+                .iter()
+                .enumerate()
+                .map(|(k, l)| {
+                    let start = (l.samples / 4).max(16);
+                    specular::filter_level_to_target(
+                        l,
+                        &src,
+                        &method,
+                        k as u64,
+                        target,
+                        (start, 1 << 16),
+                    )
+                })
+                .collect(),
+        };
+        let mut plan = plan;
+        for (p, (_, r)) in plan.iter_mut().zip(&levels) {
+            p.samples = r.samples;
+        }
+        let (chain, reports): (Vec<Cube>, Vec<specular::LevelReport>) = levels.into_iter().unzip();
+        specular_reports = reports;
         specular = Some((plan, chain));
         timings.specular_ms = ms(t);
     }
@@ -300,11 +360,17 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
 
     Ok(Baked {
         skybox: if p.contains(Products::SKYBOX) {
-            skybox
+            skybox.map(|chain| {
+                chain
+                    .into_iter()
+                    .skip_while(|c| c.size > opts.size)
+                    .collect()
+            })
         } else {
             None
         },
         specular,
+        specular_reports,
         irradiance: irr,
         sh9: sh,
         lut: lut_out,

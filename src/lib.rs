@@ -26,8 +26,10 @@ pub mod error;
 pub mod info;
 pub mod input;
 pub mod manifest;
+pub mod metrics;
 pub mod output;
 pub mod products;
+pub mod reference;
 pub mod sampling;
 pub mod sh;
 

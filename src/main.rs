@@ -59,6 +59,12 @@ impl From<PrecisionArg> for Precision {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum SequenceArg {
+    Hammersley,
+    Sobol,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum QualityArg {
     Draft,
     Default,
@@ -92,6 +98,16 @@ enum Command {
         /// Samples per specular level, comma-separated (level 0 ignored).
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
+        /// Target relative RMSE per specular level (e.g. 0.005): samples double until the
+        /// level's error estimate reaches it.
+        #[arg(long)]
+        max_error: Option<f64>,
+        /// Point set of the specular samples.
+        #[arg(long, value_enum, default_value = "hammersley")]
+        sequence: SequenceArg,
+        /// Shift the point set differently for every texel.
+        #[arg(long)]
+        per_texel_rotation: bool,
         /// Plain importance sampling: every sample reads the finest source level.
         #[arg(long)]
         no_filtered: bool,
@@ -170,6 +186,9 @@ fn run(cmd: Command) -> Result<(), String> {
             levels,
             quality,
             samples,
+            max_error,
+            sequence,
+            per_texel_rotation,
             no_filtered,
             lod_bias,
             bright_factor,
@@ -202,6 +221,12 @@ fn run(cmd: Command) -> Result<(), String> {
                     v
                 }),
                 filtered: !no_filtered,
+                sequence: match sequence {
+                    SequenceArg::Hammersley => iblbake::sampling::Sequence::Hammersley,
+                    SequenceArg::Sobol => iblbake::sampling::Sequence::Sobol,
+                },
+                per_texel_rotation,
+                max_error,
                 lod_bias,
                 bright_factor,
                 irradiance_size,

@@ -11,6 +11,73 @@ pub fn hammersley(i: u32, n: u32) -> (f64, f64) {
     )
 }
 
+/// A two-dimensional low-discrepancy point set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sequence {
+    /// Hammersley: `((i + 0.5) / n, radical_inverse_2(i))`.
+    #[default]
+    Hammersley,
+    /// The first two dimensions of Sobol' (`radical_inverse_2(i)`, Sobol' dimension 2).
+    Sobol,
+}
+
+/// Point `i` of the `n`-point Sobol' (0,2)-sequence prefix in `[0, 1)^2`.
+#[inline]
+pub fn sobol2(i: u32) -> (f64, f64) {
+    // Dimension 2: direction numbers v_k = v_{k-1} ^ (v_{k-1} >> 1), v_0 = 2^31.
+    let (mut v, mut x, mut k) = (1u32 << 31, 0u32, i);
+    while k != 0 {
+        if k & 1 == 1 {
+            x ^= v;
+        }
+        v ^= v >> 1;
+        k >>= 1;
+    }
+    (
+        i.reverse_bits() as f64 / 4_294_967_296.0,
+        x as f64 / 4_294_967_296.0,
+    )
+}
+
+impl Sequence {
+    /// Point `i` of `n`, randomised by `shift` in `[0, 1)^2`: a digital shift (XOR of the
+    /// binary digits, which keeps Sobol' nets nets) for Sobol', a toroidal
+    /// (Cranley-Patterson) shift for Hammersley.
+    #[inline]
+    pub fn point(self, i: u32, n: u32, shift: (f64, f64)) -> (f64, f64) {
+        match self {
+            Sequence::Hammersley if shift == (0.0, 0.0) => hammersley(i, n),
+            Sequence::Hammersley => {
+                let (a, b) = hammersley(i, n);
+                ((a + shift.0).fract(), (b + shift.1).fract())
+            }
+            Sequence::Sobol => {
+                let bits = |x: f64| (x * 4_294_967_296.0) as u32;
+                let (a, b) = sobol2(i);
+                let s = 1.0 / 4_294_967_296.0;
+                (
+                    ((bits(a) ^ bits(shift.0)) as f64 + 0.5) * s,
+                    ((bits(b) ^ bits(shift.1)) as f64 + 0.5) * s,
+                )
+            }
+        }
+    }
+}
+
+/// A deterministic pseudo-random shift in `[0, 1)^2` for `key` (SplitMix64).
+pub fn shift_for(key: u64) -> (f64, f64) {
+    let mut z = key.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut next = || {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut x = z;
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((x ^ (x >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (next(), next())
+}
+
 /// GGX-distributed half vector in the local frame (z = normal) for `u` in `[0, 1)^2`.
 #[inline]
 pub fn ggx_half_vector(u: (f64, f64), alpha: f64) -> [f64; 3] {
@@ -85,6 +152,19 @@ mod tests {
             let (a, b) = hammersley(i, 1024);
             assert!((0.0..1.0).contains(&a) && (0.0..1.0).contains(&b));
         }
+    }
+
+    #[test]
+    fn sobol_points_are_stratified_in_both_dimensions() {
+        // A (0,2)-sequence: any 2^k prefix puts one point in each 1/2^k column and row.
+        let n = 64;
+        let (mut cols, mut rows) = (vec![0; n], vec![0; n]);
+        for i in 0..n as u32 {
+            let (a, b) = sobol2(i);
+            cols[(a * n as f64) as usize] += 1;
+            rows[(b * n as f64) as usize] += 1;
+        }
+        assert!(cols.iter().chain(&rows).all(|&c| c == 1));
     }
 
     #[test]

@@ -3,17 +3,24 @@
 //! Level `k` holds `∫ L(l) D(h) n.l dl / ∫ D(h) n.l dl` with `n = v = d` at roughness `r_k`.
 //! The integral is split in two:
 //! - the *dim* environment (bright set removed) by filtered importance sampling
-//!   (Křivánek & Colbert 2008): GGX-distributed Hammersley samples, each read from the
+//!   (Křivánek & Colbert 2008): GGX-distributed low-discrepancy samples, each read from the
 //!   mip whose texel solid angle matches the sample's, with the ratio estimator
 //!   `Σ L n.l / Σ n.l`, which is exact for a constant environment;
 //! - the *bright set* exactly: every bright source pixel's kernel integral, over sub-cells
 //!   where the lobe is narrow next to the pixel, divided by the kernel's exact normaliser.
+//!
+//! Every level estimates its own error: on a fixed pseudo-random subset of its texels
+//! (about 1500, or all) the sampled part is also computed with half the samples, and
+//! `|E(N) - E(N/2)|` estimates the error of `E(N)`. This is Richardson's argument for an
+//! error that falls as `1/N` with the same sign (as low-discrepancy sets give here): then
+//! `E(N/2) - I = 2 (E(N) - I)`, so the difference is the error itself. The tests check it
+//! against the brute-force truth across fixtures and sample counts.
 
 use crate::brdf;
 use crate::bright::BrightSet;
 use crate::cube::{self, Cube, SeamlessChain};
-use crate::sampling;
-use glam::Vec3;
+use crate::sampling::{self, Sequence};
+use glam::{DVec3, Vec3};
 
 /// How one level of the chain is filtered.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,6 +33,42 @@ pub struct LevelPlan {
     pub samples: u32,
 }
 
+/// How the sampled part of a level is estimated.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Method {
+    /// Filtered importance sampling (each sample reads the level matching its solid angle)
+    /// or plain importance sampling (the finest level).
+    pub filtered: bool,
+    /// Added to every sample's source level.
+    pub lod_bias: f32,
+    /// The point set.
+    pub sequence: Sequence,
+    /// A different random shift of the point set for every texel (else one per level).
+    pub per_texel_rotation: bool,
+}
+
+impl Default for Method {
+    fn default() -> Self {
+        Method {
+            filtered: true,
+            lod_bias: 0.0,
+            sequence: Sequence::Hammersley,
+            per_texel_rotation: false,
+        }
+    }
+}
+
+/// What filtering one level produced besides its texels.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LevelReport {
+    /// Samples per texel used.
+    pub samples: u32,
+    /// Estimated relative RMSE of the level's sampling (from `E(N)` vs `E(N/2)` on a subset
+    /// of texels; solid-angle weighted, worst channel, over the level's mean); 0 for copied
+    /// levels.
+    pub estimated_rel_rmse: f64,
+}
+
 /// One importance sample in the tangent frame, with its weight and source level.
 struct Sample {
     dir: Vec3,
@@ -33,21 +76,20 @@ struct Sample {
     lod: f32,
 }
 
-/// How samples choose the source level they read.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lookup {
-    /// Filtered importance sampling (the level matching the sample's solid angle) or not
-    /// (the finest level).
-    pub filtered: bool,
-    /// Added to the level.
-    pub lod_bias: f32,
-}
-
-fn samples(n: u32, alpha: f64, source_size: usize, lookup: Lookup) -> Vec<Sample> {
+/// GGX samples `range` of an `n`-point set for `alpha`, the set shifted by `shift`; each
+/// sample's solid angle is that of one of `n` samples.
+fn sample_set(
+    range: std::ops::Range<u32>,
+    n: u32,
+    alpha: f64,
+    source_size: usize,
+    m: &Method,
+    shift: (f64, f64),
+) -> Vec<Sample> {
     let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size * source_size) as f64);
-    (0..n)
+    range
         .filter_map(|i| {
-            let h = sampling::ggx_half_vector(sampling::hammersley(i, n), alpha);
+            let h = sampling::ggx_half_vector(m.sequence.point(i, n, shift), alpha);
             // v = n = z: l = 2 (v.h) h - v
             let l = [
                 2.0 * h[2] * h[0],
@@ -59,16 +101,15 @@ fn samples(n: u32, alpha: f64, source_size: usize, lookup: Lookup) -> Vec<Sample
             }
             let pdf = sampling::ggx_reflected_pdf(h[2], h[2], alpha);
             let sample_omega = 1.0 / (n as f64 * pdf);
-            let fis = if lookup.filtered {
+            let fis = if m.filtered {
                 0.5 * (sample_omega / texel_omega).log2() as f32
             } else {
                 0.0
             };
-            let lod = fis + lookup.lod_bias;
             Some(Sample {
                 dir: Vec3::new(l[0] as f32, l[1] as f32, l[2] as f32),
                 weight: l[2] as f32,
-                lod: lod.max(0.0),
+                lod: (fis + m.lod_bias).max(0.0),
             })
         })
         .collect()
@@ -84,6 +125,22 @@ fn tangents(n: Vec3) -> (Vec3, Vec3) {
         Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
         Vec3::new(b, sign + n.y * n.y * a, -n.y),
     )
+}
+
+/// The ratio estimate `Σ L w / Σ w` of one sample set around `d`.
+#[inline]
+fn estimate(set: &[Sample], dim: &SeamlessChain, d: Vec3, t: Vec3, b: Vec3) -> DVec3 {
+    let (mut acc, mut w) = (DVec3::ZERO, 0.0f64);
+    for s in set {
+        let l = t * s.dir.x + b * s.dir.y + d * s.dir.z;
+        acc += (dim.sample(l, s.lod) * s.weight).as_dvec3();
+        w += s.weight as f64;
+    }
+    if w > 0.0 {
+        acc / w
+    } else {
+        DVec3::ZERO
+    }
 }
 
 /// The bright set's exact contribution for one roughness.
@@ -139,43 +196,169 @@ impl<'a> BrightTerm<'a> {
     }
 }
 
-/// Filters every level of `plan`; `skybox` is the resampled chain (level 0 and r = 0 levels
-/// are copied from it), `dim` the lookup chain without the bright set.
-#[allow(clippy::too_many_arguments)]
-pub fn prefilter(
-    plan: &[LevelPlan],
-    skybox: &[Cube],
-    dim: &SeamlessChain,
-    bright: &BrightSet,
-    source: (usize, usize),
-    lookup: Lookup,
-) -> Vec<Cube> {
-    plan.iter()
-        .map(|level| {
-            let alpha = (level.roughness as f64).powi(2);
-            if level.roughness <= 0.0 || level.samples == 0 {
-                return skybox
-                    .iter()
-                    .find(|c| c.size == level.size)
-                    .cloned()
-                    .unwrap_or_else(|| skybox[0].downsample(level.size));
-            }
-            let set = samples(level.samples, alpha, dim.base_size(), lookup);
-            let wsum: f64 = set.iter().map(|s| s.weight as f64).sum();
-            let term = BrightTerm::new(bright, source.0, source.1, alpha);
-            Cube::from_fn(level.size, |face, col, row| {
-                let d = cube::texel_dir(face, level.size, col, row);
+/// What a level's filter reads.
+pub struct Sources<'a> {
+    /// The resampled chain (level 0 and r = 0 levels are copied from it).
+    pub skybox: &'a [Cube],
+    /// The lookup chain without the bright set.
+    pub dim: &'a SeamlessChain,
+    /// The bright set, integrated exactly.
+    pub bright: &'a BrightSet,
+    /// Width and height of the lat-long source.
+    pub source: (usize, usize),
+}
+
+/// Texels of a level `size` wide whose error is estimated: about 1500 of them, or all.
+fn in_estimate_subset(i: usize, size: usize) -> bool {
+    let stride = (6 * size * size / 1536).max(1) as u64;
+    stride == 1 || sampling_hash(i as u64) % stride == 0
+}
+
+fn sampling_hash(x: u64) -> u64 {
+    let mut z = x.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z ^ (z >> 31)
+}
+
+/// Filters one level with `samples` per texel; returns the level and its estimated
+/// relative RMSE.
+pub fn filter_level(
+    size: usize,
+    roughness: f32,
+    samples: u32,
+    src: &Sources,
+    method: &Method,
+    level_key: u64,
+) -> (Cube, f64) {
+    if roughness <= 0.0 || samples == 0 {
+        let c = src
+            .skybox
+            .iter()
+            .find(|c| c.size == size)
+            .cloned()
+            .unwrap_or_else(|| src.skybox[0].downsample(size));
+        return (c, 0.0);
+    }
+    let alpha = (roughness as f64).powi(2);
+    let (n, half) = (samples.max(2), (samples / 2).max(1));
+    let base = src.dim.base_size();
+    let sets = |shift| {
+        [
+            sample_set(0..n, n, alpha, base, method, shift),
+            sample_set(0..half, half, alpha, base, method, shift),
+        ]
+    };
+    let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
+    let term = BrightTerm::new(src.bright, src.source.0, src.source.1, alpha);
+    let per_texel: Vec<(Vec3, Option<DVec3>)> = {
+        use rayon::prelude::*;
+        (0..6 * size * size)
+            .into_par_iter()
+            .map(|i| {
+                let (face, k) = (i / (size * size), i % (size * size));
+                let d = cube::texel_dir(face, size, k % size, k / size);
                 let (t, b) = tangents(d);
-                let mut acc = glam::DVec3::ZERO;
-                for s in &set {
-                    let l = t * s.dir.x + b * s.dir.y + d * s.dir.z;
-                    acc += (dim.sample(l, s.lod) * s.weight).as_dvec3();
-                }
-                let v = (acc / wsum).as_vec3() + term.eval(d);
-                v.to_array()
+                let own;
+                let [full, coarse] = match &fixed {
+                    Some(s) => s,
+                    None => {
+                        own = sets(sampling::shift_for((level_key << 40) ^ i as u64));
+                        &own
+                    }
+                };
+                let e = estimate(full, src.dim, d, t, b);
+                let diff =
+                    in_estimate_subset(i, size).then(|| e - estimate(coarse, src.dim, d, t, b));
+                (e.as_vec3() + term.eval(d), diff)
             })
+            .collect()
+    };
+    let omega = cube::face_solid_angles(size);
+    let (mut wsum, mut mean, mut esum, mut var) = (0.0f64, DVec3::ZERO, 0.0f64, DVec3::ZERO);
+    for (i, (v, diff)) in per_texel.iter().enumerate() {
+        let w = omega[i % (size * size)];
+        wsum += w;
+        mean += v.as_dvec3() * w;
+        if let Some(dd) = diff {
+            esum += w;
+            var += *dd * *dd * w;
+        }
+    }
+    let (mean, var) = (mean / wsum, var / esum);
+    let est = (0..3)
+        .map(|c| {
+            if mean[c] > 0.0 {
+                var[c].sqrt() / mean[c]
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max);
+    let cube = Cube {
+        size,
+        data: per_texel.iter().map(|(v, _)| v.to_array()).collect(),
+    };
+    (cube, est)
+}
+
+/// Filters every level of `plan`.
+pub fn prefilter(plan: &[LevelPlan], src: &Sources, method: &Method) -> Vec<(Cube, LevelReport)> {
+    plan.iter()
+        .enumerate()
+        .map(|(k, level)| {
+            let (cube, est) = filter_level(
+                level.size,
+                level.roughness,
+                level.samples,
+                src,
+                method,
+                k as u64,
+            );
+            let samples = if level.roughness <= 0.0 {
+                0
+            } else {
+                level.samples.max(2)
+            };
+            (
+                cube,
+                LevelReport {
+                    samples,
+                    estimated_rel_rmse: est,
+                },
+            )
         })
         .collect()
+}
+
+/// How far below a `--max-error` target the estimate must fall: the estimate is tested to
+/// stay within a factor of 2 of the true error, so half the target bounds the truth.
+pub const TARGET_SAFETY: f64 = 0.5;
+
+/// Filters one level with the fewest samples (doubling from `start`, at most `max`) whose
+/// estimated relative RMSE is at most `target * TARGET_SAFETY`.
+pub fn filter_level_to_target(
+    level: &LevelPlan,
+    src: &Sources,
+    method: &Method,
+    level_key: u64,
+    target: f64,
+    (start, max): (u32, u32),
+) -> (Cube, LevelReport) {
+    let mut n = start.max(2);
+    loop {
+        let (cube, est) = filter_level(level.size, level.roughness, n, src, method, level_key);
+        if est <= target * TARGET_SAFETY || n >= max || level.roughness <= 0.0 {
+            let samples = if level.roughness <= 0.0 { 0 } else { n };
+            return (
+                cube,
+                LevelReport {
+                    samples,
+                    estimated_rel_rmse: est,
+                },
+            );
+        }
+        n = (n * 2).min(max);
+    }
 }
 
 /// Roughness of level `k` of `levels` under the default linear mapping `r_k = k / (levels - 1)`.
