@@ -23,6 +23,9 @@ pub struct Options {
     pub precision: Precision,
     /// Face width of the skybox and of specular level 0.
     pub size: usize,
+    /// Face width of the resample the filters read (`None`: `size` doubled until it matches
+    /// the source's resolution, and once more for `Quality::High`).
+    pub source_size: Option<usize>,
     /// Number of specular levels (`0`: down to 8 px, at least 1).
     pub specular_levels: usize,
     /// Sample-count preset.
@@ -46,6 +49,8 @@ pub struct Options {
     pub bright_factor: f64,
     /// Face width of the irradiance cube.
     pub irradiance_size: usize,
+    /// Face width of the dim-chain level the irradiance convolution sums over.
+    pub irradiance_source_size: usize,
     /// LUT width and height.
     pub lut_size: usize,
     /// Samples per LUT texel.
@@ -54,6 +59,9 @@ pub struct Options {
     pub geometry: GeometryTerm,
     /// NaN/Inf input policy.
     pub nonfinite: NonFinitePolicy,
+    /// Also write lat-long EXR views (at the input's resolution) of the skybox's level 0 and
+    /// of every specular level (EXR output only).
+    pub latlong: bool,
     /// Worker threads (`None`: all cores). The output does not depend on it.
     #[serde(skip)]
     pub threads: Option<usize>,
@@ -71,6 +79,7 @@ impl Default for Options {
             format: OutputFormat::Ktx2,
             precision: Precision::Half,
             size: 256,
+            source_size: None,
             specular_levels: 0,
             quality: Quality::Default,
             samples: None,
@@ -81,10 +90,12 @@ impl Default for Options {
             max_error: None,
             bright_factor: bright::DEFAULT_FACTOR,
             irradiance_size: 32,
+            irradiance_source_size: irradiance::SOURCE_SIZE,
             lut_size: 128,
             lut_samples: 512,
             geometry: GeometryTerm::SmithGgxCorrelated,
             nonfinite: NonFinitePolicy::Refuse,
+            latlong: false,
             threads: None,
         }
     }
@@ -94,14 +105,14 @@ impl Default for Options {
 /// texels, more where the lobe is wide and the level small.
 pub fn default_samples(size: usize, quality: Quality) -> u32 {
     let base = match size {
-        s if s >= 128 => 256,
+        s if s >= 128 => 384,
         64 => 512,
         32 => 1024,
         _ => 2048,
     };
     match quality {
         Quality::Draft => base / 4,
-        Quality::Default => base,
+        Quality::Default | Quality::Reference => base,
         Quality::High => base * 4,
     }
 }
@@ -112,6 +123,15 @@ impl Options {
         let bad = |m: String| Err(Error::Option(m));
         if self.size == 0 || self.size > 8192 {
             return bad(format!("--size {} is outside 1..=8192", self.size));
+        }
+        if let Some(s) = self.source_size {
+            if s < self.size || s > 8192 || s % self.size != 0 || !(s / self.size).is_power_of_two()
+            {
+                return bad(format!(
+                    "--source-size {s} must be --size ({}) times a power of two, at most 8192",
+                    self.size
+                ));
+            }
         }
         if self.irradiance_size == 0 || self.irradiance_size > 1024 {
             return bad(format!(
@@ -260,6 +280,59 @@ pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
 }
 
 fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
+    let mut baked = bake_fast(env, opts)?;
+    if opts.quality == Quality::Reference {
+        reference_products(env, opts, &mut baked);
+    }
+    Ok(baked)
+}
+
+/// Replaces the approximated products of `baked` with brute-force references: every
+/// specular level above r = 0, the irradiance cube, SH9 by midpoint quadrature, the LUT by
+/// tensor quadrature. The skybox (the resample itself) and level 0 stay.
+fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
+    use crate::reference;
+    let cells = reference::Cells::new(env);
+    if let Some((plan, chain)) = baked.specular.as_mut() {
+        let t = Instant::now();
+        for (k, (l, c)) in plan.iter_mut().zip(chain.iter_mut()).enumerate() {
+            if l.roughness > 0.0 {
+                let r = l.roughness as f64;
+                *c = reference::cube_of(l.size, |d| cells.specular_at(d, r));
+                l.samples = 0;
+                baked.specular_reports[k] = specular::LevelReport {
+                    samples: 0,
+                    estimated_rel_rmse: 0.0,
+                };
+            }
+        }
+        baked.timings.specular_ms += ms(t);
+    }
+    if let Some(irr) = baked.irradiance.as_mut() {
+        let t = Instant::now();
+        *irr = reference::cube_of(irr.size, |d| cells.irradiance_at(d));
+        baked.timings.irradiance_ms += ms(t);
+    }
+    if let Some(sh) = baked.sh9.as_mut() {
+        let radiance = cells.sh9();
+        let mut irradiance = radiance;
+        for (i, e) in irradiance.iter_mut().enumerate() {
+            for v in e.iter_mut() {
+                *v *= crate::sh::IRRADIANCE_BAND[crate::sh::band(i)];
+            }
+        }
+        sh.radiance = radiance;
+        sh.irradiance = irradiance;
+        sh.windowed = sh9::window(&irradiance);
+    }
+    if let Some(lut) = baked.lut.as_mut() {
+        let t = Instant::now();
+        *lut = reference::lut(lut.width, lut.height, opts.geometry, 256);
+        baked.timings.lut_ms += ms(t);
+    }
+}
+
+fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     let p = opts.products;
     let mut timings = Timings::default();
     let needs_cube = p.contains(Products::SKYBOX)
@@ -273,7 +346,15 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
         } else {
             BrightSet::none(env)
         };
-        let r = skybox::resample(env, &bright, source_size(opts.size, env.width));
+        let auto = source_size(opts.size, env.width);
+        let src_size = opts
+            .source_size
+            .unwrap_or(if opts.quality == Quality::High {
+                auto * 2
+            } else {
+                auto
+            });
+        let r = skybox::resample(env, &bright, src_size.max(opts.size));
         let skybox_chain = r.skybox.mip_chain();
         let dim_chain = r.dim.mip_chain();
         (Some(bright), Some(skybox_chain), Some(dim_chain))
@@ -333,6 +414,7 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
         let t = Instant::now();
         irr = Some(irradiance::convolve(
             opts.irradiance_size,
+            opts.irradiance_source_size,
             dim.as_ref().expect("cube made"),
             bright.as_ref().expect("cube made"),
         ));

@@ -99,8 +99,16 @@ impl BrightSet {
 
     /// Each pixel split into `m x m` sub-cells: `(direction, solid angle)`, `m * m` per pixel.
     pub fn subcells(&self, width: usize, height: usize, m: usize) -> Vec<(Vec3, f32)> {
-        let mut out = Vec::with_capacity(self.pixels.len() * m * m);
-        for p in &self.pixels {
+        (0..self.pixels.len())
+            .flat_map(|k| self.subcells_of(k, width, height, m))
+            .collect()
+    }
+
+    /// Pixel `k` split into `m x m` sub-cells: `(direction, solid angle)`.
+    pub fn subcells_of(&self, k: usize, width: usize, height: usize, m: usize) -> Vec<(Vec3, f32)> {
+        let mut out = Vec::with_capacity(m * m);
+        {
+            let p = &self.pixels[k];
             let (t0, t1) = equirect::row_theta(height, p.row);
             let (p0, p1) = equirect::col_phi(width, p.col);
             for a in 0..m {

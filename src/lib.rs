@@ -32,6 +32,7 @@ pub mod products;
 pub mod reference;
 pub mod sampling;
 pub mod sh;
+pub mod stats;
 
 pub use bake::{Baked, Options};
 pub use encode::Precision;
@@ -127,6 +128,8 @@ pub enum Quality {
     Default,
     /// Four times the default samples.
     High,
+    /// Brute-force quadrature over every source pixel in f64 (slow; the ground truth).
+    Reference,
 }
 
 /// Which file formats to write.

@@ -69,6 +69,7 @@ enum QualityArg {
     Draft,
     Default,
     High,
+    Reference,
 }
 
 #[derive(Subcommand)]
@@ -89,6 +90,9 @@ enum Command {
         /// Face size of the skybox and specular level 0.
         #[arg(long, default_value_t = 256)]
         size: usize,
+        /// Face size of the resample the filters read (default: matched to the input).
+        #[arg(long)]
+        source_size: Option<usize>,
         /// Specular levels (0: down to 8 px).
         #[arg(long, default_value_t = 0)]
         levels: usize,
@@ -135,9 +139,23 @@ enum Command {
         /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
         #[arg(long)]
         replace_nonfinite: bool,
+        /// Also write lat-long EXR views of the skybox and each specular level (EXR output).
+        #[arg(long)]
+        latlong: bool,
         /// Worker threads (default: all cores; the output is the same).
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Per-channel statistics of an image (as `oiiotool --stats` lays them out).
+    Stats {
+        /// An .hdr/.exr input or a KTX2/EXR this tool wrote.
+        file: PathBuf,
+        /// Every level and cube face of a KTX2 separately.
+        #[arg(long)]
+        all_levels: bool,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
     },
     /// Bake only the split-sum BRDF LUT (.ktx2 or .exr by the output's extension).
     Lut {
@@ -183,6 +201,7 @@ fn run(cmd: Command) -> Result<(), String> {
             products,
             format,
             size,
+            source_size,
             levels,
             quality,
             samples,
@@ -198,6 +217,7 @@ fn run(cmd: Command) -> Result<(), String> {
             geometry,
             precision,
             replace_nonfinite,
+            latlong,
             threads,
         } => {
             let opts = Options {
@@ -209,11 +229,13 @@ fn run(cmd: Command) -> Result<(), String> {
                 },
                 precision: precision.into(),
                 size,
+                source_size,
                 specular_levels: levels,
                 quality: match quality {
                     QualityArg::Draft => Quality::Draft,
                     QualityArg::Default => Quality::Default,
                     QualityArg::High => Quality::High,
+                    QualityArg::Reference => Quality::Reference,
                 },
                 samples: samples.map(|s| {
                     let mut v = vec![0];
@@ -230,6 +252,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 lod_bias,
                 bright_factor,
                 irradiance_size,
+                irradiance_source_size: Options::default().irradiance_source_size,
                 lut_size,
                 lut_samples,
                 geometry: geometry.into(),
@@ -238,6 +261,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 } else {
                     NonFinitePolicy::Refuse
                 },
+                latlong,
                 threads,
             };
             let t = std::time::Instant::now();
@@ -279,6 +303,24 @@ fn run(cmd: Command) -> Result<(), String> {
             );
             Ok(())
         }
+        Command::Stats {
+            file,
+            all_levels,
+            json,
+        } => {
+            let stats = iblbake::stats::of_file(&file, all_levels).map_err(|e| e.to_string())?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())?
+                );
+            } else {
+                for s in &stats {
+                    print!("{}", iblbake::stats::format_like_oiiotool(s));
+                }
+            }
+            Ok(())
+        }
         Command::Info { file } => iblbake::info::describe(&file)
             .map(|s| print!("{s}"))
             .map_err(|e| e.to_string()),
@@ -301,9 +343,16 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             i.bright.as_ref().map_or(0, |b| b.count)
         );
     }
-    for (size, r) in &out.specular_levels {
-        print!("  specular {size:>4}px r={r:.2}");
-        println!();
+    if let Some(s) = &m.products.specular {
+        for l in &s.levels {
+            println!(
+                "  specular {:>4} px  r {:.2}  {:>5} spp  estimated rel. RMSE {:.3} %",
+                l.size,
+                l.roughness,
+                l.samples,
+                100.0 * l.estimated_rel_rmse
+            );
+        }
     }
     for f in &out.files {
         println!("wrote {}", f.display());

@@ -151,8 +151,10 @@ pub struct LevelInfo {
     pub roughness: f32,
     /// GGX alpha `r_k^2`.
     pub alpha: f32,
-    /// Importance samples per texel (0: copied from the skybox).
+    /// Importance samples per texel (0: copied from the skybox, or the reference quadrature).
     pub samples: u32,
+    /// The bake's own estimate of this level's relative RMSE (see docs/accuracy.md).
+    pub estimated_rel_rmse: f64,
 }
 
 /// A cube product.
@@ -175,7 +177,7 @@ pub struct SpecularInfo {
     /// Every level's roughness and samples.
     pub levels: Vec<LevelInfo>,
     /// Method summary.
-    pub method: &'static str,
+    pub method: String,
 }
 
 /// The LUT.

@@ -106,9 +106,11 @@ fn stage_cube(
     st: &mut Staging,
     name: &str,
     chain: &[Cube],
-    format: OutputFormat,
-    precision: Precision,
+    opts: &Options,
+    // Lat-long views: (width, height, how many levels from level 0).
+    latlong: Option<(usize, usize, usize)>,
 ) -> Result<(Vec<FileInfo>, u64)> {
+    let (format, precision) = (opts.format, opts.precision);
     let mut files = Vec::new();
     let mut clamped = 0;
     let levels = chain.len();
@@ -151,6 +153,18 @@ fn stage_cube(
                 blake3: hash(&bytes),
             });
             st.add(&file, &bytes)?;
+            if let Some((w, h, _)) = latlong.filter(|l| k < l.2) {
+                let file = format!("{name}_mip{k}_latlong.exr");
+                let bytes = encode::exr::encode_latlong(level, w, h, Path::new(&file))?;
+                files.push(FileInfo {
+                    path: file.clone(),
+                    container: "exr",
+                    format: format!("RGB float32, lat-long view {w} x {h}"),
+                    levels: k.to_string(),
+                    blake3: hash(&bytes),
+                });
+                st.add(&file, &bytes)?;
+            }
         }
     }
     Ok((files, clamped))
@@ -230,11 +244,19 @@ pub fn write(
     opts: &Options,
 ) -> Result<Outputs> {
     let mut st = Staging::new(out_dir)?.protect(input_path);
+    let views =
+        (opts.latlong && opts.format.exr()).then_some((loaded.env.width, loaded.env.height));
     let mut products = ProductsInfo::default();
     let mut clamped = 0;
 
     if let Some(chain) = &baked.skybox {
-        let (files, c) = stage_cube(&mut st, "skybox", chain, opts.format, opts.precision)?;
+        let (files, c) = stage_cube(
+            &mut st,
+            "skybox",
+            chain,
+            opts,
+            views.map(|(w, h)| (w, h, 1)),
+        )?;
         clamped += c;
         products.skybox = Some(CubeInfo {
             face_size: chain[0].size,
@@ -243,7 +265,13 @@ pub fn write(
         });
     }
     if let Some((plan, chain)) = &baked.specular {
-        let (files, c) = stage_cube(&mut st, "specular", chain, opts.format, opts.precision)?;
+        let (files, c) = stage_cube(
+            &mut st,
+            "specular",
+            chain,
+            opts,
+            views.map(|(w, h)| (w, h, usize::MAX)),
+        )?;
         clamped += c;
         products.specular = Some(SpecularInfo {
             cube: CubeInfo {
@@ -260,14 +288,26 @@ pub fn write(
                     roughness: l.roughness,
                     alpha: l.roughness * l.roughness,
                     samples: l.samples,
+                    estimated_rel_rmse: baked
+                        .specular_reports
+                        .get(k)
+                        .map_or(0.0, |r| r.estimated_rel_rmse),
                 })
                 .collect(),
-            method: "level 0: the skybox; others: filtered importance sampling (Hammersley, GGX) of the environment without its bright set, plus the bright set integrated exactly",
+            method: if opts.quality == crate::Quality::Reference {
+                "level 0: the skybox; others: brute-force quadrature over every source pixel (reference)".into()
+            } else {
+                format!(
+                    "level 0: the skybox; others: {} importance sampling ({:?}, GGX) of the environment without its bright set, plus the bright set integrated exactly",
+                    if opts.filtered { "filtered" } else { "plain" },
+                    opts.sequence
+                )
+            },
         });
     }
     if let Some(cube) = &baked.irradiance {
         let chain = std::slice::from_ref(cube);
-        let (files, c) = stage_cube(&mut st, "irradiance", chain, opts.format, opts.precision)?;
+        let (files, c) = stage_cube(&mut st, "irradiance", chain, opts, None)?;
         clamped += c;
         products.irradiance = Some(CubeInfo {
             face_size: cube.size,

@@ -140,8 +140,10 @@ pub fn cube_of(size: usize, f: impl Fn(DVec3) -> DVec3 + Sync) -> Cube {
     Cube { size, data }
 }
 
-/// One LUT texel by deterministic tensor quadrature in half-vector space (GGX-CDF polar
-/// coordinate times azimuth, midpoints, `grid x 2 grid` cells), in f64.
+/// One LUT texel by deterministic tensor quadrature in half-vector space (a stretched GGX-CDF
+/// polar coordinate times azimuth, `grid x 2 grid` midpoint cells), in f64. Cells that straddle
+/// the visibility boundary (`v.h = 0` or `n.l = 0`) are split into 16 x 16 sub-cells, so the
+/// cut does not limit the convergence.
 pub fn lut_texel(nv: f64, roughness: f64, g: GeometryTerm, grid: usize) -> [f64; 2] {
     let nv = nv.clamp(1e-6, 1.0);
     let a2 = (roughness * roughness).max(1e-4).powi(2);
@@ -151,33 +153,62 @@ pub fn lut_texel(nv: f64, roughness: f64, g: GeometryTerm, grid: usize) -> [f64;
         let c2 = (c * c).max(1e-300);
         0.5 * (-1.0 + (1.0 + a2 * (1.0 - c2) / c2).sqrt())
     };
-    let (mut a, mut b) = (0.0, 0.0);
-    let nphi = 2 * grid;
-    for i in 0..grid {
-        let u = (i as f64 + 0.5) / grid as f64;
+    // The polar coordinate is s with u = 1 - (1 - s)^2 (du = 2 (1 - s) ds), which smooths
+    // the CDF's square-root behaviour at grazing half vectors.
+    let half_vector = |s: f64, phi: f64| {
+        let u = 1.0 - (1.0 - s) * (1.0 - s);
         let cos2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
         let (ct, st) = (cos2.sqrt(), (1.0 - cos2).max(0.0).sqrt());
+        DVec3::new(st * phi.cos(), st * phi.sin(), ct)
+    };
+    let valid = |h: DVec3| {
+        let vh = v.dot(h);
+        vh > 0.0 && 2.0 * vh * h.z - nv > 0.0
+    };
+    // (f_s / F) n.l / pdf over the (u, phi / 2pi) unit square, pdf = D n.h / (4 v.h).
+    let weight = |h: DVec3| -> [f64; 2] {
+        let vh = v.dot(h);
+        let nl = 2.0 * vh * h.z - nv;
+        if vh <= 0.0 || nl <= 0.0 {
+            return [0.0, 0.0];
+        }
+        let g2 = match g {
+            GeometryTerm::SmithGgxCorrelated => 1.0 / (1.0 + lambda(nv) + lambda(nl)),
+            GeometryTerm::SchlickGgx => {
+                let k = alpha / 2.0;
+                let g1 = |x: f64| x / (x * (1.0 - k) + k);
+                g1(nv) * g1(nl)
+            }
+        };
+        let w = g2 * vh / (nv * h.z);
+        let fc = (1.0 - vh).powi(5);
+        [(1.0 - fc) * w, fc * w]
+    };
+    let nphi = 2 * grid;
+    let (du, dp) = (1.0 / grid as f64, 2.0 * PI / nphi as f64);
+    let (mut a, mut b) = (0.0, 0.0);
+    for i in 0..grid {
         for j in 0..nphi {
-            let phi = 2.0 * PI * (j as f64 + 0.5) / nphi as f64;
-            let h = DVec3::new(st * phi.cos(), st * phi.sin(), ct);
-            let vh = v.dot(h);
-            let nl = 2.0 * vh * h.z - nv;
-            if vh <= 0.0 || nl <= 0.0 {
+            let (u0, p0) = (i as f64 * du, j as f64 * dp);
+            let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                .map(|(x, y)| valid(half_vector((u0 + x * du).min(1.0 - 1e-12), p0 + y * dp)));
+            let all = corners.iter().all(|&c| c);
+            let none = corners.iter().all(|&c| !c);
+            let split = if all || none { 1 } else { 16 };
+            if none && split == 1 && !valid(half_vector(u0 + 0.5 * du, p0 + 0.5 * dp)) {
                 continue;
             }
-            // f_s n.l / pdf with pdf = D n.h / (4 v.h) over the (u, phi) unit square.
-            let g2 = match g {
-                GeometryTerm::SmithGgxCorrelated => 1.0 / (1.0 + lambda(nv) + lambda(nl)),
-                GeometryTerm::SchlickGgx => {
-                    let k = alpha / 2.0;
-                    let g1 = |x: f64| x / (x * (1.0 - k) + k);
-                    g1(nv) * g1(nl)
+            let s2 = (split * split) as f64;
+            for si in 0..split {
+                for sj in 0..split {
+                    let u = u0 + (si as f64 + 0.5) * du / split as f64;
+                    let phi = p0 + (sj as f64 + 0.5) * dp / split as f64;
+                    let [wa, wb] = weight(half_vector(u, phi));
+                    let jac = 2.0 * (1.0 - u);
+                    a += jac * wa / s2;
+                    b += jac * wb / s2;
                 }
-            };
-            let w = g2 * vh / (nv * h.z);
-            let fc = (1.0 - vh).powi(5);
-            a += (1.0 - fc) * w;
-            b += fc * w;
+            }
         }
     }
     let cells = (grid * nphi) as f64;

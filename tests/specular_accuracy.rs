@@ -67,3 +67,53 @@ fn interior_specular_levels_match_brute_force_within_two_percent() {
 fn studio_specular_levels_match_brute_force_within_two_percent() {
     check_fixture("studio.exr");
 }
+
+#[test]
+fn library_reference_mode_agrees_with_the_tests_own_brute_force() {
+    // Two independent brute-force implementations of the same integrals.
+    let env = iblbake::Environment::from_fn(128, 64, |d| {
+        let sun = if d.x > 0.95 { 50.0 } else { 0.0 };
+        [
+            (0.5 + 0.3 * d.y) as f32 + sun,
+            0.4,
+            (0.2 + 0.1 * d.z) as f32,
+        ]
+    });
+    let opts = Options {
+        products: Products::SPECULAR | Products::IRRADIANCE,
+        size: 8,
+        irradiance_size: 4,
+        quality: iblbake::Quality::Reference,
+        ..Options::default()
+    };
+    let b = bake::bake(&env, &opts).unwrap();
+    let src = Source::from_env(&env);
+    let (plan, chain) = b.specular.unwrap();
+    for (l, c) in plan.iter().zip(&chain).skip(1) {
+        for f in 0..6 {
+            for r in 0..l.size {
+                for col in 0..l.size {
+                    let want = src.specular(cube_dir(f, l.size, col, r), l.roughness as f64);
+                    let got = c.texel(f, col, r);
+                    for ch in 0..3 {
+                        assert!(
+                            (got[ch] as f64 - want[ch]).abs() <= 1e-5 * want[ch].abs().max(1e-3)
+                        );
+                    }
+                }
+            }
+        }
+    }
+    let irr = b.irradiance.unwrap();
+    for f in 0..6 {
+        for r in 0..4 {
+            for col in 0..4 {
+                let want = src.irradiance(cube_dir(f, 4, col, r));
+                let got = irr.texel(f, col, r);
+                for ch in 0..3 {
+                    assert!((got[ch] as f64 - want[ch]).abs() <= 1e-5 * want[ch].abs().max(1e-3));
+                }
+            }
+        }
+    }
+}

@@ -34,6 +34,33 @@ pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
     Ok(out.into_inner())
 }
 
+/// A lat-long view of a cube level: `width x height`, each pixel the seamless bilinear
+/// lookup of the level at the pixel centre's direction (CONVENTIONS mapping).
+pub fn encode_latlong(cube: &Cube, width: usize, height: usize, name: &Path) -> Result<Vec<u8>> {
+    let chain = crate::cube::SeamlessChain::new(std::slice::from_ref(cube));
+    let px: Vec<[f32; 3]> = (0..width * height)
+        .map(|i| {
+            let d = crate::equirect::pixel_dir(width, height, i % width, i / width).as_vec3();
+            chain.sample(d, 0.0).to_array()
+        })
+        .collect();
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let t = px[p.y() * width + p.x()];
+        (t[0], t[1], t[2])
+    });
+    let image = Image::from_encoded_channels((width, height), encoding(), channels);
+    let mut out = std::io::Cursor::new(Vec::new());
+    image
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|e| Error::Encode {
+            path: name.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    Ok(out.into_inner())
+}
+
 /// A `width x height` image of two channels, R and G.
 pub fn encode_rg(width: usize, height: usize, data: &[[f32; 2]], name: &Path) -> Result<Vec<u8>> {
     let channels = SpecificChannels::build()

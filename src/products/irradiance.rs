@@ -6,14 +6,15 @@ use crate::bright::BrightSet;
 use crate::cube::{self, Cube, FACES};
 use glam::Vec3;
 
-/// Face width of the dim-chain level the convolution sums over (or the finest below it).
+/// Default face width of the dim-chain level the convolution sums over.
 pub const SOURCE_SIZE: usize = 16;
 
-/// Convolves `dim_chain` (finest first) and `bright` into an irradiance cube `size` wide.
-pub fn convolve(size: usize, dim_chain: &[Cube], bright: &BrightSet) -> Cube {
+/// Convolves the level of `dim_chain` (finest first) `source_size` wide (or the finest below
+/// it) and `bright` into an irradiance cube `size` wide.
+pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &BrightSet) -> Cube {
     let src = dim_chain
         .iter()
-        .find(|c| c.size <= SOURCE_SIZE)
+        .find(|c| c.size <= source_size)
         .unwrap_or(&dim_chain[dim_chain.len() - 1]);
     let n = src.size;
     let omega = cube::face_solid_angles(n);

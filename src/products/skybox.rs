@@ -1,11 +1,12 @@
 //! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
 //!
 //! Every source pixel is split into sub-cells no wider than a third of the smallest cube
-//! texel; each sub-cell's exact solid angle carries its radiance to the texel its centre
-//! falls in. A texel is the solid-angle-weighted mean of the ordinary sub-cells it received
-//! (so a constant source comes back exactly) plus the energy of the bright-set sub-cells it
-//! received divided by its exact solid angle (so a sun of a few pixels keeps its energy
-//! exactly, which neither point sampling nor a weight-normalised splat would).
+//! texel (bright-set pixels four times finer); each sub-cell's exact solid angle carries its
+//! radiance to the texel its centre falls in. A texel holds the mean of the ordinary
+//! sub-cells it received, scaled by the share of it the bright pixels do not cover, plus the
+//! bright sub-cells' energy over its exact solid angle: a constant source comes back
+//! exactly, a sun of a few pixels keeps its energy (which neither point sampling nor a
+//! weight-normalised splat would), and no texel exceeds the source's brightest pixel.
 //!
 //! The same pass also yields the *dim* cube: the resample without the bright set, which is
 //! what the specular and irradiance filters read (the bright pixels they add exactly).
@@ -85,11 +86,11 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         });
     }
 
-    let faces: Vec<Vec<[f64; 7]>> = (0..FACES)
+    let faces: Vec<Vec<[f64; 8]>> = (0..FACES)
         .into_par_iter()
         .map(|face| {
-            // Per texel: dim RGB, bright RGB, weight.
-            let mut acc = vec![[0.0f64; 7]; n * n];
+            // Per texel: dim RGB, bright RGB, dim weight, bright weight.
+            let mut acc = vec![[0.0f64; 8]; n * n];
             for row in 0..h {
                 let (t0, t1) = equirect::row_theta(h, row);
                 let su = split_u[row];
@@ -109,8 +110,10 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
                     let (st, ct) = (st as f32, ct as f32);
                     for &col in &cols {
                         let i = row * w + col;
+                        if bright.mask[i] {
+                            continue; // split finer below
+                        }
                         let p = env.pixels[i];
-                        let off = if bright.mask[i] { 3 } else { 0 };
                         for &(cp, sp) in &table[col * su..(col + 1) * su] {
                             let d = glam::Vec3::new(st * cp, ct, st * sp);
                             let (f, sc, tc) = cube::dir_to_face(d);
@@ -120,7 +123,7 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
                             let t = &mut acc
                                 [cube::coord_to_texel(n, tc) * n + cube::coord_to_texel(n, sc)];
                             for c in 0..3 {
-                                t[off + c] += omega * p[c] as f64;
+                                t[c] += omega * p[c] as f64;
                             }
                             t[6] += omega;
                         }
@@ -131,18 +134,40 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         })
         .collect();
 
+    // The bright pixels, each split four times finer (they are few), so the texels a sun
+    // covers receive close to their exact solid angle.
+    let mut faces = faces;
+    let fine = (4 * split_v).min(64);
+    for (b, p) in bright.pixels.iter().enumerate() {
+        let cells = bright.subcells_of(b, w, h, fine);
+        for (sub, om) in cells {
+            let (f, sc, tc) = cube::dir_to_face(sub);
+            let t = &mut faces[f][cube::coord_to_texel(n, tc) * n + cube::coord_to_texel(n, sc)];
+            for c in 0..3 {
+                t[3 + c] += om as f64 * p.radiance[c] as f64;
+            }
+            t[7] += om as f64;
+        }
+    }
+
     let mut skybox = Cube::filled(n, [0.0; 3]);
     let mut dim = Cube::filled(n, [0.0; 3]);
     let face_omega = cube::face_solid_angles(n);
     for (face, acc) in faces.iter().enumerate() {
         for (k, t) in acc.iter().enumerate() {
             let idx = face * n * n + k;
-            if t[6] > 0.0 {
-                // Dim part: mean over the sub-cells received (exact for a constant source).
-                // Bright part: energy over the texel's exact solid angle (exact in energy).
-                let omega = face_omega[k];
-                dim.data[idx] = [0, 1, 2].map(|c| (t[c] / t[6]) as f32);
-                skybox.data[idx] = [0, 1, 2].map(|c| (t[c] / t[6] + t[3 + c] / omega) as f32);
+            if t[6] + t[7] > 0.0 {
+                // The bright sub-cells are fine, so their weight measures the share f of the
+                // texel the bright pixels cover; the dim sub-cells give the mean radiance of
+                // the rest. Texel = (1 - f) dim mean + bright energy / exact solid angle:
+                // exact for a constant source, exact in the bright set's energy, and never
+                // above the brightest pixel it holds.
+                let omega = face_omega[k].max(t[7]);
+                let f = t[7] / omega;
+                let dim_mean = |c: usize| if t[6] > 0.0 { t[c] / t[6] } else { 0.0 };
+                dim.data[idx] = [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32);
+                skybox.data[idx] =
+                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32);
             } else {
                 // The source is coarser than the sub-cell cap: take the pixel under the centre.
                 let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();

@@ -1,10 +1,14 @@
-//! Project tasks: `cargo xtask test` (the whole suite, as CI runs it), `cargo xtask bench`. Each writes the docs page whose
+//! Project tasks: `cargo xtask test` (the whole suite, as CI runs it), `cargo xtask bench`,
+//! `cargo xtask accuracy`. Each writes the docs page whose
 //! numbers it produces, so every number in docs/ is one command away from being reproduced.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+mod accuracy;
 mod bench;
+mod golden;
+mod oiio;
 mod test;
 
 fn root() -> PathBuf {
@@ -19,7 +23,13 @@ fn main() {
     let res = match args.first().map(String::as_str) {
         Some("bench") => bench::run(&args[1..]),
         Some("test") => test::run(&args[1..]),
-        _ => Err("usage: cargo xtask <test | bench [--runs N]>".to_string()),
+        Some("accuracy") => accuracy::run(&args[1..]),
+        Some("oiio") => oiio::run(&args[1..]),
+        Some("golden") => golden::run(&args[1..]),
+        _ => Err(
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | golden>"
+                .to_string(),
+        ),
     };
     if let Err(e) = res {
         eprintln!("xtask: {e}");

@@ -1,5 +1,6 @@
 //! `cargo xtask test`: the whole test suite, as CI runs it: formatting, clippy with warnings
-//! denied, then every test of the workspace in release (the brute-force references are heavy).
+//! denied, every test of the workspace in release (the brute-force references are heavy),
+//! then the OpenImageIO comparison (`cargo xtask oiio`).
 
 use crate::root;
 use std::process::Command;
@@ -35,5 +36,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ],
     )?;
     step("tests", &["test", "--release", "--workspace"])?;
+    // The outputs measured by OpenImageIO (installs it under target/ on first use).
+    println!("==> cargo xtask oiio");
+    crate::oiio::run(&[])?;
     Ok(())
 }

@@ -1,0 +1,358 @@
+//! Per-channel image statistics with the definitions and layout of `oiiotool --stats`:
+//! min, max, average and population standard deviation over the finite values, and counts
+//! of NaN, Inf and finite values, accumulated in f64. For any `.hdr`/`.exr` input (as
+//! decoded, before the bad-texel policy) and any KTX2 or EXR this crate writes.
+
+use crate::error::{Error, Result};
+use std::fmt::Write;
+use std::path::Path;
+
+/// Statistics of one channel.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChannelStats {
+    /// Channel name (R, G, B, A, ...).
+    pub name: String,
+    /// Smallest finite value.
+    pub min: f64,
+    /// Largest finite value.
+    pub max: f64,
+    /// Mean of the finite values.
+    pub avg: f64,
+    /// Population standard deviation of the finite values.
+    pub stddev: f64,
+    /// NaN values.
+    pub nan: u64,
+    /// Infinite values.
+    pub inf: u64,
+    /// Finite values.
+    pub finite: u64,
+}
+
+/// Statistics of one image (a file, or one level / face of a KTX2 file).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ImageStats {
+    /// What the image is: the file, and the level and face where it applies.
+    pub label: String,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// One entry per channel, in R, G, B, A order, then the rest by name.
+    pub channels: Vec<ChannelStats>,
+}
+
+#[derive(Default, Clone)]
+struct Acc {
+    min: f64,
+    max: f64,
+    sum: f64,
+    sum2: f64,
+    nan: u64,
+    inf: u64,
+    finite: u64,
+}
+
+impl Acc {
+    fn new() -> Self {
+        Acc {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            ..Default::default()
+        }
+    }
+    fn add(&mut self, v: f32) {
+        if v.is_nan() {
+            self.nan += 1;
+        } else if v.is_infinite() {
+            self.inf += 1;
+        } else {
+            let v = v as f64;
+            self.min = self.min.min(v);
+            self.max = self.max.max(v);
+            self.sum += v;
+            self.sum2 += v * v;
+            self.finite += 1;
+        }
+    }
+    fn finish(&self, name: &str) -> ChannelStats {
+        let n = self.finite.max(1) as f64;
+        let avg = self.sum / n;
+        ChannelStats {
+            name: name.to_string(),
+            min: if self.finite > 0 { self.min } else { 0.0 },
+            max: if self.finite > 0 { self.max } else { 0.0 },
+            avg,
+            stddev: (self.sum2 / n - avg * avg).max(0.0).sqrt(),
+            nan: self.nan,
+            inf: self.inf,
+            finite: self.finite,
+        }
+    }
+}
+
+/// Statistics of interleaved `values` with channels `names`.
+pub fn of_values(
+    label: &str,
+    width: usize,
+    height: usize,
+    names: &[&str],
+    values: &[f32],
+) -> ImageStats {
+    let n = names.len();
+    let mut acc = vec![Acc::new(); n];
+    for px in values.chunks_exact(n) {
+        for (a, v) in acc.iter_mut().zip(px) {
+            a.add(*v);
+        }
+    }
+    ImageStats {
+        label: label.to_string(),
+        width,
+        height,
+        channels: acc.iter().zip(names).map(|(a, nm)| a.finish(nm)).collect(),
+    }
+}
+
+fn channel_rank(name: &str) -> (usize, String) {
+    let r = ["R", "G", "B", "A"]
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or(4);
+    (r, name.to_string())
+}
+
+fn exr_stats(path: &Path, bytes: &[u8]) -> crate::error::Result<Vec<ImageStats>> {
+    use exr::prelude::*;
+    let bad = |e: exr::error::Error| crate::error::Error::Decode {
+        path: path.to_path_buf(),
+        reason: format!("bad OpenEXR: {e}"),
+    };
+    let img = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(bad)?;
+    let layer = img.layer_data;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let mut chans: Vec<(String, Vec<f32>)> = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| {
+            let v: Vec<f32> = match &c.sample_data {
+                FlatSamples::F16(s) => s.iter().map(|x| x.to_f32()).collect(),
+                FlatSamples::F32(s) => s.clone(),
+                FlatSamples::U32(s) => s.iter().map(|x| *x as f32).collect(),
+            };
+            (c.name.to_string(), v)
+        })
+        .collect();
+    chans.sort_by_key(|(n, _)| channel_rank(n));
+    let names: Vec<&str> = chans.iter().map(|(n, _)| n.as_str()).collect();
+    let mut inter = Vec::with_capacity(w * h * names.len());
+    for i in 0..w * h {
+        for (_, v) in &chans {
+            inter.push(v[i]);
+        }
+    }
+    Ok(vec![of_values(
+        &path.display().to_string(),
+        w,
+        h,
+        &names,
+        &inter,
+    )])
+}
+
+/// What [`ktx2_stats`] reports for each level.
+#[derive(Clone, Copy, PartialEq)]
+enum Split {
+    /// Level 0 only, all faces as one image.
+    First,
+    /// Every level, all faces of a level as one image.
+    Levels,
+    /// Every level and every face separately.
+    Faces,
+}
+
+/// Turns a level's bytes into interleaved floats.
+type Decoder = fn(&[u8]) -> Vec<f32>;
+
+fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>> {
+    let bad = |r: String| Error::Decode {
+        path: path.to_path_buf(),
+        reason: r,
+    };
+    let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
+    let h = r.header();
+    let faces = h.face_count.max(1) as usize;
+    let (names, decode): (Vec<&str>, Decoder) = match h.format {
+        Some(ktx2::Format::R16G16B16A16_SFLOAT) => (vec!["R", "G", "B", "A"], |b| half_values(b)),
+        Some(ktx2::Format::R16G16_SFLOAT) => (vec!["R", "G"], |b| half_values(b)),
+        Some(ktx2::Format::R32G32B32A32_SFLOAT) => (vec!["R", "G", "B", "A"], |b| f32_values(b)),
+        Some(ktx2::Format::R32G32_SFLOAT) => (vec!["R", "G"], |b| f32_values(b)),
+        Some(ktx2::Format::E5B9G9R9_UFLOAT_PACK32) => (vec!["R", "G", "B"], |b| {
+            b.chunks_exact(4)
+                .flat_map(|w| {
+                    crate::encode::packed::unpack_rgb9e5(u32::from_le_bytes([
+                        w[0], w[1], w[2], w[3],
+                    ]))
+                })
+                .collect()
+        }),
+        other => return Err(bad(format!("unsupported KTX2 format {other:?}"))),
+    };
+    let mut out = Vec::new();
+    for (k, level) in r.levels().enumerate() {
+        let (w, hh) = (
+            (h.pixel_width as usize >> k).max(1),
+            (h.pixel_height.max(1) as usize >> k).max(1),
+        );
+        let values = decode(level.data);
+        let label = path.display().to_string();
+        if split == Split::Faces && faces > 1 {
+            let per = values.len() / faces;
+            for f in 0..faces {
+                out.push(of_values(
+                    &format!("{label} level {k} face {f}"),
+                    w,
+                    hh,
+                    &names,
+                    &values[f * per..(f + 1) * per],
+                ));
+            }
+        } else {
+            // All faces of a level as one N x 6N image, as the EXR of the level holds them.
+            out.push(of_values(
+                &format!("{label} level {k}"),
+                w,
+                hh * faces,
+                &names,
+                &values,
+            ));
+        }
+        if split == Split::First {
+            break;
+        }
+    }
+    Ok(out)
+}
+
+fn half_values(b: &[u8]) -> Vec<f32> {
+    b.chunks_exact(2)
+        .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+        .collect()
+}
+
+fn f32_values(b: &[u8]) -> Vec<f32> {
+    b.chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
+}
+
+/// Statistics of the file at `path` (level 0 only unless `all_levels`; then every level and
+/// every cube face separately).
+pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if bytes.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0']) {
+        ktx2_stats(
+            path,
+            &bytes,
+            if all_levels {
+                Split::Faces
+            } else {
+                Split::First
+            },
+        )
+    } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        exr_stats(path, &bytes)
+    } else {
+        let env = crate::input::decode(path, &bytes)?;
+        let flat: Vec<f32> = env.pixels.iter().flatten().copied().collect();
+        Ok(vec![of_values(
+            &path.display().to_string(),
+            env.width,
+            env.height,
+            &["R", "G", "B"],
+            &flat,
+        )])
+    }
+}
+
+/// Statistics of every level of a KTX2 file (all faces of a level as one `N x 6N` image, as
+/// the level's EXR holds them); for any other file, the same as [`of_file`].
+pub fn of_file_levels(path: &Path) -> Result<Vec<ImageStats>> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if bytes.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0']) {
+        ktx2_stats(path, &bytes, Split::Levels)
+    } else {
+        of_file(path, false)
+    }
+}
+
+/// The statistics as `oiiotool --stats` lays them out.
+pub fn format_like_oiiotool(s: &ImageStats) -> String {
+    let mut out = String::new();
+    let row = |f: &dyn Fn(&ChannelStats) -> String| {
+        s.channels.iter().map(f).collect::<Vec<_>>().join(" ")
+    };
+    let _ = writeln!(
+        out,
+        "{:<20} : {:>5} x {:>5}, {} channel",
+        s.label,
+        s.width,
+        s.height,
+        s.channels.len()
+    );
+    let _ = writeln!(
+        out,
+        "    Stats Min: {} (float)",
+        row(&|c| format!("{:.6}", c.min))
+    );
+    let _ = writeln!(
+        out,
+        "    Stats Max: {} (float)",
+        row(&|c| format!("{:.6}", c.max))
+    );
+    let _ = writeln!(
+        out,
+        "    Stats Avg: {} (float)",
+        row(&|c| format!("{:.6}", c.avg))
+    );
+    let _ = writeln!(
+        out,
+        "    Stats StdDev: {} (float)",
+        row(&|c| format!("{:.6}", c.stddev))
+    );
+    let _ = writeln!(out, "    Stats NanCount: {} ", row(&|c| c.nan.to_string()));
+    let _ = writeln!(out, "    Stats InfCount: {} ", row(&|c| c.inf.to_string()));
+    let _ = writeln!(
+        out,
+        "    Stats FiniteCount: {} ",
+        row(&|c| c.finite.to_string())
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_use_population_stddev_over_finite_values() {
+        let s = of_values("t", 5, 1, &["R"], &[1.0, 2.0, 3.0, f32::NAN, f32::INFINITY]);
+        let c = &s.channels[0];
+        assert_eq!((c.min, c.max, c.avg), (1.0, 3.0, 2.0));
+        assert!((c.stddev - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!((c.nan, c.inf, c.finite), (1, 1, 3));
+    }
+}
