@@ -35,25 +35,30 @@ pub fn texel_dir(face: usize, n: usize, col: usize, row: usize) -> Vec3 {
 }
 
 /// Face and face coordinates `(sc, tc)` of a (non-zero) direction; ties go to X, then Y.
-#[inline]
+#[inline(always)]
 pub fn dir_to_face(d: Vec3) -> (usize, f32, f32) {
     let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
     if ax >= ay && ax >= az {
+        let inv = 1.0 / ax;
         if d.x > 0.0 {
-            (0, -d.z / ax, -d.y / ax)
+            (0, -d.z * inv, -d.y * inv)
         } else {
-            (1, d.z / ax, -d.y / ax)
+            (1, d.z * inv, -d.y * inv)
         }
     } else if ay >= az {
+        let inv = 1.0 / ay;
         if d.y > 0.0 {
-            (2, d.x / ay, d.z / ay)
+            (2, d.x * inv, d.z * inv)
         } else {
-            (3, d.x / ay, -d.z / ay)
+            (3, d.x * inv, -d.z * inv)
         }
-    } else if d.z > 0.0 {
-        (4, d.x / az, -d.y / az)
     } else {
-        (5, -d.x / az, -d.y / az)
+        let inv = 1.0 / az;
+        if d.z > 0.0 {
+            (4, d.x * inv, -d.y * inv)
+        } else {
+            (5, -d.x * inv, -d.y * inv)
+        }
     }
 }
 
@@ -252,7 +257,7 @@ impl SeamlessChain {
     }
 
     /// Trilinear lookup of direction `d` (non-zero) at fractional level `lod`.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, d: Vec3, lod: f32) -> Vec3 {
         let (face, sc, tc) = dir_to_face(d);
         let max = (self.levels.len() - 1) as f32;

@@ -145,6 +145,11 @@ pub fn load(path: &Path, policy: NonFinitePolicy) -> Result<Loaded> {
         path: PathBuf::from(path),
         source,
     })?;
+    from_bytes(path, bytes, policy)
+}
+
+/// Decodes and validates bytes already read from `path`.
+pub fn from_bytes(path: &Path, bytes: Vec<u8>, policy: NonFinitePolicy) -> Result<Loaded> {
     let mut env = decode(path, &bytes)?;
     let report = env.validate(path, policy)?;
     Ok(Loaded { env, report, bytes })

@@ -17,8 +17,10 @@
 //! ```
 
 pub mod bake;
+pub mod batch;
 pub mod brdf;
 pub mod bright;
+pub mod cache;
 pub mod cube;
 pub mod encode;
 pub mod equirect;
@@ -165,8 +167,10 @@ pub struct Outputs {
     pub sh9: Option<[[f32; 3]; 9]>,
     /// Specular levels: `(face size, roughness)`, when the specular chain was asked for.
     pub specular_levels: Vec<(usize, f32)>,
-    /// The manifest as written.
-    pub manifest: manifest::Manifest,
+    /// The manifest as written (`None` when the cache answered: see `bake.json`).
+    pub manifest: Option<manifest::Manifest>,
+    /// True when an identical earlier bake was found and nothing was written.
+    pub cached: bool,
 }
 
 /// A bake of one environment into a directory, configured builder-style.
@@ -175,6 +179,8 @@ pub struct Bake {
     input: PathBuf,
     out_dir: PathBuf,
     options: Options,
+    force: bool,
+    cargo_rerun: bool,
 }
 
 impl Bake {
@@ -184,7 +190,21 @@ impl Bake {
             input: input.as_ref().to_path_buf(),
             out_dir: PathBuf::from("baked"),
             options: Options::default(),
+            force: false,
+            cargo_rerun: false,
         }
+    }
+
+    /// Bakes even when the output directory already holds this exact bake (default: reuse it).
+    pub fn force(mut self, force: bool) -> Self {
+        self.force = force;
+        self
+    }
+
+    /// Prints `cargo:rerun-if-changed=<input>` (for use inside a build script).
+    pub fn cargo_rerun(mut self, on: bool) -> Self {
+        self.cargo_rerun = on;
+        self
     }
 
     /// Sets the output directory.
@@ -222,8 +242,13 @@ impl Bake {
         &self.options
     }
 
-    /// Loads, bakes, encodes and writes; files appear only when everything succeeded.
+    /// Loads, bakes, encodes and writes; files appear only when everything succeeded. When
+    /// the directory already holds the bake of the same input bytes with the same options
+    /// and crate version, unchanged, nothing is written (unless [`Bake::force`]).
     pub fn run(&self) -> Result<Outputs> {
-        output::run(&self.input, &self.out_dir, &self.options)
+        if self.cargo_rerun {
+            println!("cargo:rerun-if-changed={}", self.input.display());
+        }
+        output::run(&self.input, &self.out_dir, &self.options, self.force)
     }
 }

@@ -59,6 +59,12 @@ impl From<PrecisionArg> for Precision {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum EmitArg {
+    Rust,
+    C,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum SequenceArg {
     Hammersley,
     Sobol,
@@ -145,6 +151,20 @@ enum Command {
         /// Worker threads (default: all cores; the output is the same).
         #[arg(long)]
         threads: Option<usize>,
+        /// Bake even if the output directory already holds this exact bake.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Bake many environments from a manifest (.toml or .json); see the README.
+    Batch {
+        /// The manifest.
+        manifest: PathBuf,
+        /// Bake only shard i of n (0-based): jobs i, i + n, i + 2n, ...
+        #[arg(long)]
+        shard: Option<String>,
+        /// Print a machine-readable summary on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Per-channel statistics of an image (as `oiiotool --stats` lays them out).
     Stats {
@@ -174,6 +194,10 @@ enum Command {
         /// KTX2 texel precision (half or float32).
         #[arg(long, value_enum, default_value = "half")]
         precision: PrecisionArg,
+        /// Write source code instead of an image: a Rust or C array with its size and
+        /// conventions in comments.
+        #[arg(long, value_enum)]
+        emit: Option<EmitArg>,
     },
     /// Describe a KTX2 or EXR file.
     Info {
@@ -184,6 +208,21 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Command::Batch {
+        manifest,
+        shard,
+        json,
+    } = &cli.command
+    {
+        return match batch(manifest, shard.as_deref(), *json) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::from(2),
+            Err(e) => {
+                eprintln!("iblbake: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -219,6 +258,7 @@ fn run(cmd: Command) -> Result<(), String> {
             replace_nonfinite,
             latlong,
             threads,
+            force,
         } => {
             let opts = Options {
                 products: Products::parse(&products).map_err(|e| e.to_string())?,
@@ -268,6 +308,7 @@ fn run(cmd: Command) -> Result<(), String> {
             let res = iblbake::Bake::new(&input)
                 .out_dir(&out)
                 .options(opts)
+                .force(force)
                 .run()
                 .map_err(|e| e.to_string())?;
             summary(&res, t.elapsed().as_secs_f64());
@@ -279,9 +320,17 @@ fn run(cmd: Command) -> Result<(), String> {
             samples,
             geometry,
             precision,
+            emit,
         } => {
             let lut = iblbake::products::lut::bake(size, size, samples, geometry.into());
-            let bytes = if out.extension().is_some_and(|e| e == "exr") {
+            use iblbake::encode::code::{self, Language};
+            let bytes = if let Some(lang) = emit {
+                let lang = match lang {
+                    EmitArg::Rust => Language::Rust,
+                    EmitArg::C => Language::C,
+                };
+                code::lut(&lut, samples, geometry.into(), lang).into_bytes()
+            } else if out.extension().is_some_and(|e| e == "exr") {
                 iblbake::encode::exr::encode_rg(size, size, &lut.data, &out)
                     .map_err(|e| e.to_string())?
             } else {
@@ -321,14 +370,87 @@ fn run(cmd: Command) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Batch { .. } => unreachable!("handled in main"),
         Command::Info { file } => iblbake::info::describe(&file)
             .map(|s| print!("{s}"))
             .map_err(|e| e.to_string()),
     }
 }
 
+/// Runs a batch; `Ok(false)` when some job failed.
+fn batch(path: &Path, shard: Option<&str>, json: bool) -> Result<bool, String> {
+    use iblbake::batch;
+    use std::io::IsTerminal;
+    let m = batch::read_manifest(path, |t| {
+        toml::from_str(t).map_err(|e| {
+            let line = e.span().map_or(0, |s| t[..s.start].lines().count().max(1));
+            format!("line {line}: {}", e.message())
+        })
+    })
+    .map_err(|e| e.to_string())?;
+    let shard = shard
+        .map(batch::parse_shard)
+        .transpose()
+        .map_err(|e| e.to_string())?;
+    let jobs = batch::shard_jobs(m.job.len(), shard.unwrap_or((0, 1)));
+    let base = path.parent().unwrap_or(Path::new("."));
+    let tty = std::io::stderr().is_terminal();
+    let mut reports = Vec::new();
+    for &k in &jobs {
+        let bar = tty.then(|| {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.set_message(format!("job {k}: {}", m.job[k].input.display()));
+            b.enable_steady_tick(std::time::Duration::from_millis(120));
+            b
+        });
+        if !tty {
+            eprintln!(
+                "job {k}: {} -> {}",
+                m.job[k].input.display(),
+                m.job[k].out.display()
+            );
+        }
+        let r = batch::run_job(&m, k, base);
+        let line = match &r.error {
+            Some(e) => format!("job {k}: failed: {e}"),
+            None => format!("job {k}: {} in {:.2} s", r.status, r.seconds),
+        };
+        match bar {
+            Some(b) => b.finish_with_message(line),
+            None => eprintln!("{line}"),
+        }
+        reports.push(r);
+    }
+    let failed = reports.iter().filter(|r| r.status == "failed").count();
+    if json {
+        let summary = serde_json::json!({
+            "jobs": reports,
+            "shard": shard.map(|(i, n)| format!("{i}/{n}")),
+            "failed": failed,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
+        );
+    } else {
+        eprintln!("{} jobs, {failed} failed", reports.len());
+    }
+    Ok(failed == 0)
+}
+
 fn summary(out: &iblbake::Outputs, seconds: f64) {
-    let m = &out.manifest;
+    let Some(m) = &out.manifest else {
+        let dir = out
+            .files
+            .last()
+            .and_then(|p| p.parent())
+            .map(|p| p.display().to_string());
+        println!(
+            "up to date: {} holds this bake already (same input bytes, options and version); nothing written ({seconds:.3} s)",
+            dir.unwrap_or_default()
+        );
+        return;
+    };
     if let Some(i) = &m.input {
         if let Some(w) = &i.report.warning {
             eprintln!("warning: {w}");

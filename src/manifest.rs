@@ -12,6 +12,8 @@ use serde::Serialize;
 pub struct Manifest {
     /// Tool name and version.
     pub tool: Tool,
+    /// The content-hash cache key (crate version, options, input bytes); see `iblbake::cache`.
+    pub cache_key: String,
     /// The conventions every number follows.
     pub conventions: Conventions,
     /// The source environment.
@@ -203,6 +205,8 @@ pub struct Sh9Info {
     pub sh: Sh9,
     /// How they were computed.
     pub method: &'static str,
+    /// `sh9.rs`: the coefficients as Rust constants, for `include!`.
+    pub files: Vec<FileInfo>,
 }
 
 /// Each product, when made.

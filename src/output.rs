@@ -227,12 +227,62 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Loads `input`, bakes it with `opts` and writes every product and bake.json into `out_dir`.
-pub fn run(input_path: &Path, out_dir: &Path, opts: &Options) -> Result<Outputs> {
+/// Loads `input`, bakes it with `opts` and writes every product and bake.json into `out_dir`,
+/// unless (without `force`) `out_dir` already holds this very bake.
+pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Result<Outputs> {
     opts.validate()?;
-    let loaded = input::load(input_path, opts.nonfinite)?;
+    if input_path.is_dir() {
+        return Err(Error::Decode {
+            path: input_path.to_path_buf(),
+            reason: "is a directory, not an image".into(),
+        });
+    }
+    let bytes = std::fs::read(input_path).map_err(|source| Error::Read {
+        path: input_path.to_path_buf(),
+        source,
+    })?;
+    let key = crate::cache::key(&bytes, opts);
+    if !force {
+        if let Some((files, m)) = crate::cache::lookup(out_dir, &key) {
+            return Ok(cached_outputs(files, &m));
+        }
+    }
+    let loaded = input::from_bytes(input_path, bytes, opts.nonfinite)?;
     let baked = bake::bake(&loaded.env, opts)?;
-    write(input_path, &loaded, &baked, out_dir, opts)
+    write(input_path, &loaded, &baked, out_dir, opts, key)
+}
+
+fn cached_outputs(files: Vec<PathBuf>, m: &serde_json::Value) -> Outputs {
+    let p = &m["products"];
+    let sh9 = p["sh9"]["irradiance"].as_array().map(|rows| {
+        let mut out = [[0.0f32; 3]; 9];
+        for (o, r) in out.iter_mut().zip(rows) {
+            for (c, v) in o.iter_mut().zip(r.as_array().into_iter().flatten()) {
+                *c = v.as_f64().unwrap_or(0.0) as f32;
+            }
+        }
+        out
+    });
+    let specular_levels = p["specular"]["levels"]
+        .as_array()
+        .map(|ls| {
+            ls.iter()
+                .map(|l| {
+                    (
+                        l["size"].as_u64().unwrap_or(0) as usize,
+                        l["roughness"].as_f64().unwrap_or(0.0) as f32,
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    Outputs {
+        files,
+        sh9,
+        specular_levels,
+        manifest: None,
+        cached: true,
+    }
 }
 
 /// Writes a finished bake into `out_dir` (atomically, bake.json last).
@@ -242,6 +292,7 @@ pub fn write(
     baked: &Baked,
     out_dir: &Path,
     opts: &Options,
+    cache_key: String,
 ) -> Result<Outputs> {
     let mut st = Staging::new(out_dir)?.protect(input_path);
     let views =
@@ -316,9 +367,19 @@ pub fn write(
         });
     }
     if let Some(sh) = &baked.sh9 {
+        let code = encode::code::sh9_rust(sh).into_bytes();
+        st.add("sh9.rs", &code)?;
         products.sh9 = Some(Sh9Info {
             sh: sh.clone(),
             method: "exact projection of every source pixel (piecewise-constant cells), f64",
+            files: vec![FileInfo {
+                path: "sh9.rs".into(),
+                container: "rust",
+                format: "Rust constants SH9_RADIANCE, SH9_IRRADIANCE, SH9_IRRADIANCE_WINDOWED"
+                    .into(),
+                levels: "-".into(),
+                blake3: hash(&code),
+            }],
         });
     }
     if let Some(lut) = &baked.lut {
@@ -344,6 +405,7 @@ pub fn write(
     }
     let manifest = Manifest {
         tool: Tool::default(),
+        cache_key,
         conventions: Conventions::default(),
         input: Some(InputInfo {
             path: input_path.display().to_string(),
@@ -383,6 +445,7 @@ pub fn write(
             .as_ref()
             .map(|(p, _)| p.iter().map(|l| (l.size, l.roughness)).collect())
             .unwrap_or_default(),
-        manifest,
+        manifest: Some(manifest),
+        cached: false,
     })
 }

@@ -86,9 +86,10 @@ fn bake_of_selected_products_writes_only_those() {
     assert!(
         names
             .iter()
-            .all(|n| n.starts_with("specular_mip") || n == "bake.json"),
+            .all(|n| n.starts_with("specular_mip") || n == "bake.json" || n == "sh9.rs"),
         "{names:?}"
     );
+    assert!(names.iter().any(|n| n == "sh9.rs"), "SH9 as Rust constants");
 }
 
 #[test]

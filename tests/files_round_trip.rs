@@ -23,7 +23,7 @@ fn bake_fixture(opts: &Options) -> (tempfile::TempDir, iblbake::Baked) {
     let loaded = input::load(&path, opts.nonfinite).unwrap();
     let baked = bake::bake(&loaded.env, opts).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    output::write(&path, &loaded, &baked, dir.path(), opts).unwrap();
+    output::write(&path, &loaded, &baked, dir.path(), opts, String::new()).unwrap();
     (dir, baked)
 }
 

@@ -1,5 +1,6 @@
 //! Encoders: products to KTX2 and EXR bytes (in memory; the bake writes them atomically).
 
+pub mod code;
 pub mod exr;
 pub mod half;
 pub mod ktx2;

@@ -48,10 +48,19 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 .run()
                 .map_err(|e| e.to_string())?;
             for _ in 0..runs {
-                let (secs, res) =
-                    time(|| Bake::new(&input).out_dir(&out).options(opts.clone()).run());
+                let (secs, res) = time(|| {
+                    Bake::new(&input)
+                        .out_dir(&out)
+                        .options(opts.clone())
+                        .force(true)
+                        .run()
+                });
                 let res = res.map_err(|e| e.to_string())?;
-                let t = &res.manifest.timings_ms;
+                let t = &res
+                    .manifest
+                    .as_ref()
+                    .ok_or("a forced bake has a manifest")?
+                    .timings_ms;
                 steps.push([
                     t.resample_ms,
                     t.specular_ms,
@@ -79,6 +88,33 @@ pub fn run(args: &[String]) -> Result<(), String> {
             println!("{f} threads={label}: median {m:.3} s");
         }
         summary.push((f, medians[0], medians[1] / medians[0]));
+    }
+    // The content-hash cache's no-op path: the same bake again into the same directory.
+    let _ = writeln!(
+        md,
+        "\n| fixture | cached re-run (same input, options, version): median ms | min ms | max ms |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|");
+    for f in fixtures {
+        let input = root().join("fixtures").join(f);
+        Bake::new(&input)
+            .out_dir(&out)
+            .force(true)
+            .run()
+            .map_err(|e| e.to_string())?;
+        let mut ms = Vec::new();
+        for _ in 0..runs {
+            let (secs, res) = time(|| Bake::new(&input).out_dir(&out).run());
+            if !res.map_err(|e| e.to_string())?.cached {
+                return Err("the cache did not answer".into());
+            }
+            ms.push(1e3 * secs);
+        }
+        let (lo, hi) = (
+            ms.iter().cloned().fold(f64::INFINITY, f64::min),
+            ms.iter().cloned().fold(0.0, f64::max),
+        );
+        let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
     let _ = writeln!(md);
     for (f, m, ratio) in summary {

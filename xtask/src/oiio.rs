@@ -272,27 +272,24 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let res = Bake::new(&input)
             .out_dir(&out)
             .options(opts)
+            .force(true)
             .run()
             .map_err(|e| e.to_string())?;
-        let threshold = res
+        let manifest = res
             .manifest
+            .as_ref()
+            .ok_or("a forced bake has a manifest")?;
+        let threshold = manifest
             .input
             .as_ref()
             .and_then(|i| i.bright.as_ref())
             .map_or(1e30, |b| b.threshold);
-        for file in &res
-            .manifest
+        for file in &manifest
             .products
             .skybox
             .iter()
-            .chain(
-                &res.manifest
-                    .products
-                    .specular
-                    .as_ref()
-                    .map(|s| s.cube.clone()),
-            )
-            .chain(&res.manifest.products.irradiance)
+            .chain(&manifest.products.specular.as_ref().map(|s| s.cube.clone()))
+            .chain(&manifest.products.irradiance)
             .flat_map(|c| c.files.clone())
             .collect::<Vec<_>>()
         {

@@ -1,0 +1,24 @@
+//! Bakes the environment into OUT_DIR: SH9 (as `sh9.rs`) and a small BRDF LUT (as
+//! `brdf_lut.rs`), both for `include!`. A rebuild with nothing changed does not rerun this
+//! script (cargo:rerun-if-changed); a rerun with the same input and options writes nothing
+//! (iblbake's content-hash cache).
+
+use iblbake::{encode::code, products::lut, Bake, GeometryTerm, Products};
+use std::path::PathBuf;
+
+fn main() {
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    let sky = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/studio.exr");
+    let baked = Bake::new(&sky)
+        .products(Products::SH9)
+        .out_dir(out.join("ibl"))
+        .cargo_rerun(true)
+        .run()
+        .unwrap_or_else(|e| panic!("{e}"));
+    println!("cargo:warning=iblbake: {}", if baked.cached { "cached" } else { "baked" });
+    std::fs::copy(out.join("ibl/sh9.rs"), out.join("sh9.rs")).expect("sh9.rs written");
+    let table = lut::bake(16, 16, 256, GeometryTerm::SmithGgxCorrelated);
+    let src = code::lut(&table, 256, GeometryTerm::SmithGgxCorrelated, code::Language::Rust);
+    std::fs::write(out.join("brdf_lut.rs"), src).expect("OUT_DIR is writable");
+    println!("cargo:rerun-if-changed=build.rs");
+}

@@ -1,0 +1,177 @@
+//! Batch bakes for asset pipelines: a manifest (JSON or TOML) of jobs, each an environment
+//! with its output directory and options; a deterministic shard of them per machine; one
+//! failed job never stops the others.
+
+use crate::bake::Options;
+use crate::error::{Error, Result};
+use crate::{Bake, GeometryTerm, OutputFormat, Precision, Products, Quality};
+use std::path::{Path, PathBuf};
+
+/// Options a job (or the manifest's `defaults`) may set; unset ones keep the defaults.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobOptions {
+    /// Comma-separated products (`specular,sh9`, `all`).
+    pub products: Option<String>,
+    /// `ktx2`, `exr` or `both`.
+    pub format: Option<OutputFormat>,
+    /// `half`, `float` or `rgb9e5`.
+    pub precision: Option<Precision>,
+    /// Face size of the skybox and specular level 0.
+    pub size: Option<usize>,
+    /// `draft`, `default`, `high` or `reference`.
+    pub quality: Option<Quality>,
+    /// Target relative RMSE per specular level.
+    pub max_error: Option<f64>,
+    /// Irradiance face size.
+    pub irradiance_size: Option<usize>,
+    /// LUT size.
+    pub lut_size: Option<usize>,
+    /// LUT geometry term.
+    pub geometry: Option<GeometryTerm>,
+}
+
+/// One job of a manifest.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    /// The environment (relative to the manifest's directory).
+    pub input: PathBuf,
+    /// The output directory (relative to the manifest's directory).
+    pub out: PathBuf,
+    /// This job's options, over the manifest's defaults.
+    #[serde(flatten)]
+    pub options: JobOptions,
+}
+
+/// A batch manifest.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Options every job starts from.
+    #[serde(default)]
+    pub defaults: JobOptions,
+    /// The jobs, in order (`[[job]]` in TOML, `"job": [...]` in JSON).
+    pub job: Vec<Job>,
+}
+
+fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {
+    if let Some(p) = &j.products {
+        o.products = Products::parse(p)?;
+    }
+    macro_rules! set {
+        ($($f:ident),*) => { $( if let Some(v) = j.$f.clone() { o.$f = v; } )* };
+    }
+    set!(
+        format,
+        precision,
+        size,
+        quality,
+        irradiance_size,
+        lut_size,
+        geometry
+    );
+    if j.max_error.is_some() {
+        o.max_error = j.max_error;
+    }
+    Ok(())
+}
+
+/// Reads a manifest; JSON when the file ends in `.json`, TOML otherwise.
+pub fn read_manifest(
+    path: &Path,
+    parse_toml: impl Fn(&str) -> std::result::Result<Manifest, String>,
+) -> Result<Manifest> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let bad = |reason: String| Error::Decode {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text).map_err(|e| bad(format!("bad batch manifest: {e}")))
+    } else {
+        parse_toml(&text).map_err(|e| bad(format!("bad batch manifest: {e}")))
+    }
+}
+
+/// Parses `i/n` (0-based `i < n`).
+pub fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || Error::Option(format!("--shard {s}: expected i/n with 0 <= i < n"));
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// The indices of the jobs shard `(i, n)` bakes: every n-th job starting at i, so each job
+/// lands on exactly one shard, the same one on every machine.
+pub fn shard_jobs(count: usize, (i, n): (usize, usize)) -> Vec<usize> {
+    (0..count).filter(|k| k % n == i).collect()
+}
+
+/// What one job did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct JobReport {
+    /// Index in the manifest.
+    pub index: usize,
+    /// Input as written in the manifest.
+    pub input: String,
+    /// Output directory as written in the manifest.
+    pub out: String,
+    /// `baked`, `cached` or `failed`.
+    pub status: &'static str,
+    /// Files and their BLAKE3 (empty when failed).
+    pub files: Vec<(String, String)>,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// The error, when failed.
+    pub error: Option<String>,
+}
+
+/// Runs one job of `m` (paths relative to `base`).
+pub fn run_job(m: &Manifest, index: usize, base: &Path) -> JobReport {
+    let job = &m.job[index];
+    let t = std::time::Instant::now();
+    let result = (|| {
+        let mut o = Options::default();
+        apply(&mut o, &m.defaults)?;
+        apply(&mut o, &job.options)?;
+        Bake::new(base.join(&job.input))
+            .out_dir(base.join(&job.out))
+            .options(o)
+            .run()
+    })();
+    let (status, files, error) = match result {
+        Ok(out) => {
+            let files = out
+                .files
+                .iter()
+                .map(|p| {
+                    let h = std::fs::read(p)
+                        .map(|b| blake3::hash(&b).to_hex().to_string())
+                        .unwrap_or_default();
+                    (p.display().to_string(), h)
+                })
+                .collect();
+            (if out.cached { "cached" } else { "baked" }, files, None)
+        }
+        Err(e) => ("failed", Vec::new(), Some(e.to_string())),
+    };
+    JobReport {
+        index,
+        input: job.input.display().to_string(),
+        out: job.out.display().to_string(),
+        status,
+        files,
+        seconds: t.elapsed().as_secs_f64(),
+        error,
+    }
+}
