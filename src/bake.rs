@@ -287,9 +287,9 @@ fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
     Ok(baked)
 }
 
-/// Replaces the approximated products of `baked` with brute-force references: every
-/// specular level above r = 0, the irradiance cube, SH9 by midpoint quadrature, the LUT by
-/// tensor quadrature. The skybox (the resample itself) and level 0 stay.
+/// Fills the approximated products of `baked` with brute-force references: every specular
+/// level above r = 0, the irradiance cube, the LUT by tensor quadrature. The skybox (the
+/// resample itself), level 0 and SH9 (already an exact projection) stay.
 fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
     use crate::reference;
     let cells = reference::Cells::new(env);
@@ -312,18 +312,6 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
         let t = Instant::now();
         *irr = reference::cube_of(irr.size, |d| cells.irradiance_at(d));
         baked.timings.irradiance_ms += ms(t);
-    }
-    if let Some(sh) = baked.sh9.as_mut() {
-        let radiance = cells.sh9();
-        let mut irradiance = radiance;
-        for (i, e) in irradiance.iter_mut().enumerate() {
-            for v in e.iter_mut() {
-                *v *= crate::sh::IRRADIANCE_BAND[crate::sh::band(i)];
-            }
-        }
-        sh.radiance = radiance;
-        sh.irradiance = irradiance;
-        sh.windowed = sh9::window(&irradiance);
     }
     if let Some(lut) = baked.lut.as_mut() {
         let t = Instant::now();
@@ -382,6 +370,18 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         };
         let method = opts.method();
         let levels: Vec<(Cube, specular::LevelReport)> = match opts.max_error {
+            // The reference fills the levels afterwards: only copy the skybox's sizes here.
+            _ if opts.quality == Quality::Reference => plan
+                .iter()
+                .map(|l| {
+                    let copy = specular::LevelPlan {
+                        samples: 0,
+                        roughness: 0.0,
+                        ..l.clone()
+                    };
+                    specular::prefilter(std::slice::from_ref(&copy), &src, &method).remove(0)
+                })
+                .collect(),
             None => specular::prefilter(&plan, &src, &method),
             Some(target) => plan
                 .iter()

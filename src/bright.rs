@@ -106,19 +106,17 @@ impl BrightSet {
 
     /// Pixel `k` split into `m x m` sub-cells: `(direction, solid angle)`.
     pub fn subcells_of(&self, k: usize, width: usize, height: usize, m: usize) -> Vec<(Vec3, f32)> {
+        let p = &self.pixels[k];
+        let (t0, t1) = equirect::row_theta(height, p.row);
+        let (p0, p1) = equirect::col_phi(width, p.col);
         let mut out = Vec::with_capacity(m * m);
-        {
-            let p = &self.pixels[k];
-            let (t0, t1) = equirect::row_theta(height, p.row);
-            let (p0, p1) = equirect::col_phi(width, p.col);
-            for a in 0..m {
-                let ta = t0 + (t1 - t0) * a as f64 / m as f64;
-                let tb = t0 + (t1 - t0) * (a + 1) as f64 / m as f64;
-                for b in 0..m {
-                    let pa = p0 + (p1 - p0) * (b as f64 + 0.5) / m as f64;
-                    let omega = (p1 - p0) / m as f64 * (ta.cos() - tb.cos());
-                    out.push((equirect::dir(0.5 * (ta + tb), pa).as_vec3(), omega as f32));
-                }
+        for a in 0..m {
+            let ta = t0 + (t1 - t0) * a as f64 / m as f64;
+            let tb = t0 + (t1 - t0) * (a + 1) as f64 / m as f64;
+            for b in 0..m {
+                let pa = p0 + (p1 - p0) * (b as f64 + 0.5) / m as f64;
+                let omega = (p1 - p0) / m as f64 * (ta.cos() - tb.cos());
+                out.push((equirect::dir(0.5 * (ta + tb), pa).as_vec3(), omega as f32));
             }
         }
         out

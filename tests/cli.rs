@@ -125,3 +125,52 @@ fn missing_input_fails_with_one_line_naming_the_file() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("no/such/env.exr"), "{err}");
 }
+
+#[test]
+fn lut_emit_c_compiles_and_holds_the_baked_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let header = dir.path().join("brdf_lut.h");
+    let o = iblbake(&[
+        "lut",
+        "-o",
+        header.to_str().unwrap(),
+        "--size",
+        "8",
+        "--emit",
+        "c",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&header).unwrap();
+    assert!(text.contains("n.v = (i + 0.5) / W") && text.contains("smith-ggx-correlated"));
+    let main = dir.path().join("main.c");
+    std::fs::write(
+        &main,
+        "#include <stdio.h>\n#include \"brdf_lut.h\"\nint main(void) { printf(\"%d %d %.6f %.6f\\n\", BRDF_LUT_WIDTH, BRDF_LUT_HEIGHT, brdf_lut[3][5][0], brdf_lut[3][5][1]); return 0; }\n",
+    )
+    .unwrap();
+    let exe = dir.path().join("lut");
+    let cc = Command::new("cc")
+        .arg(&main)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let want = iblbake::products::lut::bake(8, 8, 512, iblbake::GeometryTerm::SmithGgxCorrelated);
+    let t = want.data[3 * 8 + 5];
+    let parts: Vec<&str> = out.split_whitespace().collect();
+    assert_eq!(&parts[..2], ["8", "8"]);
+    assert!(
+        (parts[2].parse::<f32>().unwrap() - t[0]).abs() < 1e-6,
+        "{out}"
+    );
+    assert!(
+        (parts[3].parse::<f32>().unwrap() - t[1]).abs() < 1e-6,
+        "{out}"
+    );
+}

@@ -15,21 +15,6 @@ fn opts(threads: usize) -> Options {
     }
 }
 
-fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (
-                e.file_name().into_string().unwrap(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
-
 fn without_timings(json: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(json).unwrap();
     v.as_object_mut().unwrap().remove("timings_ms");
@@ -128,7 +113,7 @@ fn a_bake_failing_halfway_through_writing_leaves_the_earlier_outputs_untouched()
     // cannot put irradiance.ktx2 in place.
     std::fs::remove_file(dir.path().join("irradiance.ktx2")).unwrap();
     std::fs::create_dir(dir.path().join("irradiance.ktx2")).unwrap();
-    let before = files_except_dirs(dir.path());
+    let before = files(dir.path());
     let err = Bake::new(fixture("sunrise.exr"))
         .out_dir(dir.path())
         .options(opts(2))
@@ -137,12 +122,13 @@ fn a_bake_failing_halfway_through_writing_leaves_the_earlier_outputs_untouched()
     assert!(err.to_string().contains("irradiance.ktx2"), "{err}");
     assert_eq!(
         before,
-        files_except_dirs(dir.path()),
+        files(dir.path()),
         "earlier files changed or temporaries left"
     );
 }
 
-fn files_except_dirs(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+/// Every file (not directory) in `dir` with its bytes, sorted by name.
+fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap())

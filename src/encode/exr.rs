@@ -14,24 +14,33 @@ fn encoding() -> Encoding {
     }
 }
 
-/// One cube level as an `N x 6N` RGB image.
-pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
-    let n = cube.size;
+/// Runs an exr writer into memory; `name` labels errors.
+fn to_bytes(
+    name: &Path,
+    write: impl FnOnce(&mut std::io::Cursor<Vec<u8>>) -> exr::error::UnitResult,
+) -> Result<Vec<u8>> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    write(&mut out).map_err(|e| Error::Encode {
+        path: name.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    Ok(out.into_inner())
+}
+
+/// RGB texels of a `width x height` image, row-major, as EXR bytes.
+fn encode_rgb(width: usize, height: usize, px: &[[f32; 3]], name: &Path) -> Result<Vec<u8>> {
     let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-        let t = cube.data[p.y() * n + p.x()];
+        let t = px[p.y() * width + p.x()];
         (t[0], t[1], t[2])
     });
-    let image = Image::from_encoded_channels((n, 6 * n), encoding(), channels);
-    let mut out = std::io::Cursor::new(Vec::new());
-    image
-        .write()
-        .non_parallel()
-        .to_buffered(&mut out)
-        .map_err(|e| Error::Encode {
-            path: name.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-    Ok(out.into_inner())
+    let image = Image::from_encoded_channels((width, height), encoding(), channels);
+    to_bytes(name, |out| image.write().non_parallel().to_buffered(out))
+}
+
+/// One cube level as an `N x 6N` RGB image.
+pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
+    // Face-major texel order is exactly the N x 6N image's row-major order.
+    encode_rgb(cube.size, 6 * cube.size, &cube.data, name)
 }
 
 /// A lat-long view of a cube level: `width x height`, each pixel the seamless bilinear
@@ -44,21 +53,7 @@ pub fn encode_latlong(cube: &Cube, width: usize, height: usize, name: &Path) -> 
             chain.sample(d, 0.0).to_array()
         })
         .collect();
-    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-        let t = px[p.y() * width + p.x()];
-        (t[0], t[1], t[2])
-    });
-    let image = Image::from_encoded_channels((width, height), encoding(), channels);
-    let mut out = std::io::Cursor::new(Vec::new());
-    image
-        .write()
-        .non_parallel()
-        .to_buffered(&mut out)
-        .map_err(|e| Error::Encode {
-            path: name.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-    Ok(out.into_inner())
+    encode_rgb(width, height, &px, name)
 }
 
 /// A `width x height` image of two channels, R and G.
@@ -71,14 +66,5 @@ pub fn encode_rg(width: usize, height: usize, data: &[[f32; 2]], name: &Path) ->
             (t[0], t[1])
         });
     let image = Image::from_encoded_channels((width, height), encoding(), channels);
-    let mut out = std::io::Cursor::new(Vec::new());
-    image
-        .write()
-        .non_parallel()
-        .to_buffered(&mut out)
-        .map_err(|e| Error::Encode {
-            path: name.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-    Ok(out.into_inner())
+    to_bytes(name, |out| image.write().non_parallel().to_buffered(out))
 }
