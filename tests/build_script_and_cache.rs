@@ -139,9 +139,9 @@ fn example_build_script_crate_builds_runs_and_does_not_rebake() {
             .unwrap()
     };
     let t0 = bake_json();
-    // Nothing changed: cargo does not rerun the build script; nothing is rebaked.
-    let log = build();
-    assert!(!log.contains("iblbake: baked"), "{log}");
+    // Nothing changed: cargo does not rerun the build script (it may replay the earlier run's
+    // warnings, so the log proves nothing here); nothing is rebaked.
+    build();
     assert_eq!(t0, bake_json());
     // The build script forced to rerun (its own file touched): the cache answers.
     let bs = root.join("examples/build-script/build.rs");
