@@ -308,15 +308,22 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
         }
         baked.timings.specular_ms += ms(t);
     }
-    if let Some(irr) = baked.irradiance.as_mut() {
+    if opts.products.contains(Products::IRRADIANCE) {
         let t = Instant::now();
-        *irr = reference::cube_of(irr.size, |d| cells.irradiance_at(d));
-        baked.timings.irradiance_ms += ms(t);
+        baked.irradiance = Some(reference::cube_of(opts.irradiance_size, |d| {
+            cells.irradiance_at(d)
+        }));
+        baked.timings.irradiance_ms = ms(t);
     }
-    if let Some(lut) = baked.lut.as_mut() {
+    if opts.products.contains(Products::BRDF_LUT) {
         let t = Instant::now();
-        *lut = reference::lut(lut.width, lut.height, opts.geometry, 256);
-        baked.timings.lut_ms += ms(t);
+        baked.lut = Some(reference::lut(
+            opts.lut_size,
+            opts.lut_size,
+            opts.geometry,
+            256,
+        ));
+        baked.timings.lut_ms = ms(t);
     }
 }
 
@@ -344,8 +351,10 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
             });
         let r = skybox::resample(env, &bright, src_size.max(opts.size));
         let skybox_chain = r.skybox.mip_chain();
-        let dim_chain = r.dim.mip_chain();
-        (Some(bright), Some(skybox_chain), Some(dim_chain))
+        // Only the filters read the chain without the bright set.
+        let filters = p.contains(Products::SPECULAR) || p.contains(Products::IRRADIANCE);
+        let dim_chain = filters.then(|| r.dim.mip_chain());
+        (Some(bright), Some(skybox_chain), dim_chain)
     } else {
         (None, None, None)
     };
@@ -409,8 +418,10 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         timings.specular_ms = ms(t);
     }
 
+    // Under the reference quality the irradiance and the LUT come from quadrature alone.
+    let reference = opts.quality == Quality::Reference;
     let mut irr = None;
-    if p.contains(Products::IRRADIANCE) {
+    if p.contains(Products::IRRADIANCE) && !reference {
         let t = Instant::now();
         irr = Some(irradiance::convolve(
             opts.irradiance_size,
@@ -429,7 +440,7 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     }
 
     let mut lut_out = None;
-    if p.contains(Products::BRDF_LUT) {
+    if p.contains(Products::BRDF_LUT) && !reference {
         let t = Instant::now();
         lut_out = Some(lut::bake(
             opts.lut_size,

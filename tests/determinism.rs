@@ -58,11 +58,7 @@ fn outputs_are_byte_identical_at_1_2_and_16_threads() {
 #[test]
 fn a_failed_bake_leaves_the_earlier_outputs_untouched() {
     let dir = tempfile::tempdir().unwrap();
-    Bake::new(fixture("studio.exr"))
-        .out_dir(dir.path())
-        .options(opts(2))
-        .run()
-        .unwrap();
+    bake_studio_into(dir.path());
     let before = files(dir.path());
     // Same directory, an input that fails to decode: nothing may change.
     let bad = dir.path().join("broken.exr");
@@ -104,11 +100,7 @@ fn a_bake_never_overwrites_its_own_input() {
 #[test]
 fn a_bake_failing_halfway_through_writing_leaves_the_earlier_outputs_untouched() {
     let dir = tempfile::tempdir().unwrap();
-    Bake::new(fixture("studio.exr"))
-        .out_dir(dir.path())
-        .options(opts(2))
-        .run()
-        .unwrap();
+    bake_studio_into(dir.path());
     // Something in the way of one output: the bake computes and stages everything, then
     // cannot put irradiance.ktx2 in place.
     std::fs::remove_file(dir.path().join("irradiance.ktx2")).unwrap();
@@ -125,6 +117,15 @@ fn a_bake_failing_halfway_through_writing_leaves_the_earlier_outputs_untouched()
         files(dir.path()),
         "earlier files changed or temporaries left"
     );
+}
+
+/// An earlier, successful bake in `dir`.
+fn bake_studio_into(dir: &std::path::Path) {
+    Bake::new(fixture("studio.exr"))
+        .out_dir(dir)
+        .options(opts(2))
+        .run()
+        .unwrap();
 }
 
 /// Every file (not directory) in `dir` with its bytes, sorted by name.
