@@ -2,6 +2,7 @@
 //! Only the products asked for are computed; the skybox chain is made once and feeds
 //! the specular filter, and the dim chain feeds both specular and irradiance.
 
+use crate::brdf::Lobe;
 use crate::bright::{self, BrightSet};
 use crate::cube::{Cube, SeamlessChain};
 use crate::error::{Error, Result};
@@ -28,6 +29,15 @@ pub struct Options {
     pub source_size: Option<usize>,
     /// Number of specular levels (`0`: down to 8 px, at least 1).
     pub specular_levels: usize,
+    /// Face width of specular level 0 when smaller than `size` (a scene plan's choice).
+    pub specular_size: Option<usize>,
+    /// Only levels `a..=b` of the specular chain are filtered; the others are copies of the
+    /// skybox at their size, which a scene's roughness range never reads (`None`: all).
+    pub specular_filtered: Option<[usize; 2]>,
+    /// Face width of the sheen chain's level 0 (`None`: the specular chain's width).
+    pub sheen_size: Option<usize>,
+    /// Only levels `a..=b` of the sheen chain are filtered (`None`: all).
+    pub sheen_filtered: Option<[usize; 2]>,
     /// Sample-count preset.
     pub quality: Quality,
     /// Explicit samples per specular level (overrides `quality`; level 0 ignores it).
@@ -62,6 +72,9 @@ pub struct Options {
     /// Also write lat-long EXR views (at the input's resolution) of the skybox's level 0 and
     /// of every specular level (EXR output only).
     pub latlong: bool,
+    /// The scene plan these options were made from (`iblbake bake --scene`), as bake.json
+    /// records it.
+    pub scene_plan: Option<serde_json::Value>,
     /// Worker threads (`None`: all cores). The output does not depend on it.
     #[serde(skip)]
     pub threads: Option<usize>,
@@ -81,6 +94,10 @@ impl Default for Options {
             size: 256,
             source_size: None,
             specular_levels: 0,
+            specular_size: None,
+            specular_filtered: None,
+            sheen_size: None,
+            sheen_filtered: None,
             quality: Quality::Default,
             samples: None,
             filtered: true,
@@ -96,6 +113,7 @@ impl Default for Options {
             geometry: GeometryTerm::SmithGgxCorrelated,
             nonfinite: NonFinitePolicy::Refuse,
             latlong: false,
+            scene_plan: None,
             threads: None,
         }
     }
@@ -145,11 +163,22 @@ impl Options {
         if self.lut_samples == 0 {
             return bad("--lut-samples must be at least 1".into());
         }
-        let max_levels = self.size.ilog2() as usize + 1;
+        for (name, v) in [("specular", self.specular_size), ("sheen", self.sheen_size)] {
+            if let Some(v) = v {
+                if v == 0 || v > self.size {
+                    return bad(format!(
+                        "the {name} chain's size {v} is outside 1..={} (--size)",
+                        self.size
+                    ));
+                }
+            }
+        }
+        let max_levels = self.chain_size().ilog2() as usize + 1;
         if self.specular_levels > max_levels {
             return bad(format!(
                 "--levels {} is more than a {}-px face has ({max_levels})",
-                self.specular_levels, self.size
+                self.specular_levels,
+                self.chain_size()
             ));
         }
         if let Some(s) = &self.samples {
@@ -182,22 +211,62 @@ impl Options {
         }
     }
 
-    /// The specular chain: size, roughness (linear `k / (levels - 1)`) and samples per level.
+    /// Whether level `k` of the chain of `lobe` is filtered (not a copy of the skybox).
+    pub fn filters_level(&self, lobe: Lobe, k: usize) -> bool {
+        let plan = match lobe {
+            Lobe::Ggx => self.specular_plan(),
+            Lobe::Charlie => self.sheen_plan(),
+        };
+        plan.get(k)
+            .is_some_and(|l| !specular::copies_skybox(lobe, l.roughness, l.samples))
+    }
+
+    /// Face width of specular level 0.
+    pub fn chain_size(&self) -> usize {
+        self.specular_size.unwrap_or(self.size)
+    }
+
+    /// The specular chain: size, roughness (linear `k / (levels - 1)`) and samples per level
+    /// (0 for levels copied from the skybox: level 0, and levels outside `specular_filtered`).
     pub fn specular_plan(&self) -> Vec<specular::LevelPlan> {
+        let size = self.chain_size();
         let levels = if self.specular_levels > 0 {
             self.specular_levels
         } else {
-            // Down to 8 px (or the face size if smaller).
-            let smallest = 8.min(self.size);
-            (self.size / smallest).ilog2() as usize + 1
+            chain_levels(size)
         };
+        self.chain_plan(
+            size,
+            levels,
+            self.specular_filtered,
+            1,
+            self.samples.as_ref(),
+        )
+    }
+
+    /// The sheen chain: like the specular chain (down to 8 px, linear roughness), but level 0
+    /// is filtered too, since the Charlie lobe at sheen roughness 0 is not a mirror.
+    pub fn sheen_plan(&self) -> Vec<specular::LevelPlan> {
+        let size = self.sheen_size.unwrap_or(self.chain_size());
+        self.chain_plan(size, chain_levels(size), self.sheen_filtered, 0, None)
+    }
+
+    fn chain_plan(
+        &self,
+        size: usize,
+        levels: usize,
+        filtered: Option<[usize; 2]>,
+        first_filtered: usize,
+        explicit: Option<&Vec<u32>>,
+    ) -> Vec<specular::LevelPlan> {
         (0..levels)
             .map(|k| {
-                let size = (self.size >> k).max(1);
+                let size = (size >> k).max(1);
                 let roughness = specular::linear_roughness(k, levels);
-                let samples = if k == 0 {
+                let outside = filtered.is_some_and(|[a, b]| k < a || k > b);
+                let samples = if k < first_filtered || outside {
                     0
-                } else if let Some(s) = self.samples.as_ref().and_then(|s| s.get(k)) {
+                } else if let Some(s) = explicit.and_then(|s| s.get(k)) {
                     *s
                 } else {
                     default_samples(size, self.quality)
@@ -212,6 +281,12 @@ impl Options {
     }
 }
 
+/// Levels of a chain `size` wide: down to 8 px (or the face size if smaller).
+pub fn chain_levels(size: usize) -> usize {
+    let smallest = 8.min(size);
+    (size / smallest).ilog2() as usize + 1
+}
+
 /// Wall time of each step, in milliseconds.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Timings {
@@ -219,6 +294,8 @@ pub struct Timings {
     pub resample_ms: f64,
     /// The specular chain.
     pub specular_ms: f64,
+    /// The sheen chain.
+    pub sheen_ms: f64,
     /// The irradiance cube.
     pub irradiance_ms: f64,
     /// The SH9 projection.
@@ -235,6 +312,12 @@ pub struct Baked {
     pub specular: Option<(Vec<specular::LevelPlan>, Vec<Cube>)>,
     /// Per specular level: samples and estimated error.
     pub specular_reports: Vec<specular::LevelReport>,
+    /// The sheen chain, its plan and per-level reports.
+    pub sheen: Option<(
+        Vec<specular::LevelPlan>,
+        Vec<Cube>,
+        Vec<specular::LevelReport>,
+    )>,
     /// The irradiance cube.
     pub irradiance: Option<Cube>,
     /// SH9 coefficients.
@@ -296,7 +379,7 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
     if let Some((plan, chain)) = baked.specular.as_mut() {
         let t = Instant::now();
         for (k, (l, c)) in plan.iter_mut().zip(chain.iter_mut()).enumerate() {
-            if l.roughness > 0.0 {
+            if opts.filters_level(Lobe::Ggx, k) {
                 let r = l.roughness as f64;
                 *c = reference::cube_of(l.size, |d| cells.specular_at(d, r));
                 l.samples = 0;
@@ -308,6 +391,22 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
         }
         baked.timings.specular_ms += ms(t);
     }
+    if let Some((plan, chain, reports)) = baked.sheen.as_mut() {
+        let t = Instant::now();
+        for (k, (l, c)) in plan.iter_mut().zip(chain.iter_mut()).enumerate() {
+            if !opts.filters_level(Lobe::Charlie, k) {
+                continue;
+            }
+            let r = l.roughness as f64;
+            *c = reference::cube_of(l.size, |d| cells.sheen_at(d, r));
+            l.samples = 0;
+            reports[k] = specular::LevelReport {
+                samples: 0,
+                estimated_rel_rmse: 0.0,
+            };
+        }
+        baked.timings.sheen_ms += ms(t);
+    }
     if opts.products.contains(Products::IRRADIANCE) {
         let t = Instant::now();
         baked.irradiance = Some(reference::cube_of(opts.irradiance_size, |d| {
@@ -317,14 +416,63 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
     }
     if opts.products.contains(Products::BRDF_LUT) {
         let t = Instant::now();
-        baked.lut = Some(reference::lut(
-            opts.lut_size,
-            opts.lut_size,
-            opts.geometry,
-            256,
-        ));
+        let mut l = reference::lut(opts.lut_size, opts.lut_size, opts.geometry, 256);
+        if opts.products.contains(Products::SHEEN) {
+            l.sheen = Some(reference::sheen_albedo(opts.lut_size, opts.lut_size, 256));
+        }
+        baked.lut = Some(l);
         baked.timings.lut_ms = ms(t);
     }
+}
+
+/// Filters every level of a chain with `lobe`: as planned, or to `--max-error`, or (under the
+/// reference quality, which fills the levels afterwards) only copies of the skybox's sizes.
+fn filter_chain(
+    lobe: Lobe,
+    plan: Vec<specular::LevelPlan>,
+    src: &specular::Sources,
+    opts: &Options,
+) -> (
+    Vec<specular::LevelPlan>,
+    Vec<Cube>,
+    Vec<specular::LevelReport>,
+) {
+    let method = opts.method();
+    let levels: Vec<(Cube, specular::LevelReport)> = match opts.max_error {
+        _ if opts.quality == Quality::Reference => plan
+            .iter()
+            .map(|l| {
+                let copy = specular::LevelPlan {
+                    samples: 0,
+                    ..l.clone()
+                };
+                specular::prefilter(lobe, std::slice::from_ref(&copy), src, &method).remove(0)
+            })
+            .collect(),
+        None => specular::prefilter(lobe, &plan, src, &method),
+        Some(target) => plan
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let start = (l.samples / 4).max(16);
+                specular::filter_level_to_target(
+                    lobe,
+                    l,
+                    src,
+                    &method,
+                    k as u64,
+                    target,
+                    (start, 1 << 16),
+                )
+            })
+            .collect(),
+    };
+    let mut plan = plan;
+    for (p, (_, r)) in plan.iter_mut().zip(&levels) {
+        p.samples = r.samples;
+    }
+    let (chain, reports) = levels.into_iter().unzip();
+    (plan, chain, reports)
 }
 
 fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
@@ -332,6 +480,7 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     let mut timings = Timings::default();
     let needs_cube = p.contains(Products::SKYBOX)
         || p.contains(Products::SPECULAR)
+        || p.contains(Products::SHEEN)
         || p.contains(Products::IRRADIANCE);
 
     let t = Instant::now();
@@ -352,7 +501,9 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         let r = skybox::resample(env, &bright, src_size.max(opts.size));
         let skybox_chain = r.skybox.mip_chain();
         // Only the filters read the chain without the bright set.
-        let filters = p.contains(Products::SPECULAR) || p.contains(Products::IRRADIANCE);
+        let filters = p.contains(Products::SPECULAR)
+            || p.contains(Products::SHEEN)
+            || p.contains(Products::IRRADIANCE);
         let dim_chain = filters.then(|| r.dim.mip_chain());
         (Some(bright), Some(skybox_chain), dim_chain)
     } else {
@@ -362,9 +513,8 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
 
     let mut specular = None;
     let mut specular_reports = Vec::new();
-    if p.contains(Products::SPECULAR) {
-        let t = Instant::now();
-        let plan = opts.specular_plan();
+    let mut sheen = None;
+    if p.contains(Products::SPECULAR) || p.contains(Products::SHEEN) {
         let (sky, dim, bright) = (
             skybox.as_ref().expect("cube made"),
             dim.as_ref().expect("cube made"),
@@ -377,45 +527,18 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
             bright,
             source: (env.width, env.height),
         };
-        let method = opts.method();
-        let levels: Vec<(Cube, specular::LevelReport)> = match opts.max_error {
-            // The reference fills the levels afterwards: only copy the skybox's sizes here.
-            _ if opts.quality == Quality::Reference => plan
-                .iter()
-                .map(|l| {
-                    let copy = specular::LevelPlan {
-                        samples: 0,
-                        roughness: 0.0,
-                        ..l.clone()
-                    };
-                    specular::prefilter(std::slice::from_ref(&copy), &src, &method).remove(0)
-                })
-                .collect(),
-            None => specular::prefilter(&plan, &src, &method),
-            Some(target) => plan
-                .iter()
-                .enumerate()
-                .map(|(k, l)| {
-                    let start = (l.samples / 4).max(16);
-                    specular::filter_level_to_target(
-                        l,
-                        &src,
-                        &method,
-                        k as u64,
-                        target,
-                        (start, 1 << 16),
-                    )
-                })
-                .collect(),
-        };
-        let mut plan = plan;
-        for (p, (_, r)) in plan.iter_mut().zip(&levels) {
-            p.samples = r.samples;
+        if p.contains(Products::SPECULAR) {
+            let t = Instant::now();
+            let (plan, chain, reports) = filter_chain(Lobe::Ggx, opts.specular_plan(), &src, opts);
+            specular_reports = reports;
+            specular = Some((plan, chain));
+            timings.specular_ms = ms(t);
         }
-        let (chain, reports): (Vec<Cube>, Vec<specular::LevelReport>) = levels.into_iter().unzip();
-        specular_reports = reports;
-        specular = Some((plan, chain));
-        timings.specular_ms = ms(t);
+        if p.contains(Products::SHEEN) {
+            let t = Instant::now();
+            sheen = Some(filter_chain(Lobe::Charlie, opts.sheen_plan(), &src, opts));
+            timings.sheen_ms = ms(t);
+        }
     }
 
     // Under the reference quality the irradiance and the LUT come from quadrature alone.
@@ -442,12 +565,20 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     let mut lut_out = None;
     if p.contains(Products::BRDF_LUT) && !reference {
         let t = Instant::now();
-        lut_out = Some(lut::bake(
+        let mut l = lut::bake(
             opts.lut_size,
             opts.lut_size,
             opts.lut_samples,
             opts.geometry,
-        ));
+        );
+        if p.contains(Products::SHEEN) {
+            l.sheen = Some(lut::sheen_albedo(
+                opts.lut_size,
+                opts.lut_size,
+                opts.lut_samples,
+            ));
+        }
+        lut_out = Some(l);
         timings.lut_ms = ms(t);
     }
 
@@ -464,6 +595,7 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         },
         specular,
         specular_reports,
+        sheen,
         irradiance: irr,
         sh9: sh,
         lut: lut_out,

@@ -80,9 +80,110 @@ pub fn fresnel_weight(vh: f64) -> f64 {
     (1.0 - vh).clamp(0.0, 1.0).powi(5)
 }
 
+/// Smallest sheen alpha used (sheen roughness 0.01); below it the Charlie lobe is a ring
+/// thinner than any cube texel.
+pub const CHARLIE_ALPHA_MIN: f64 = 1e-4;
+
+/// Sheen alpha for sheen roughness `r`: `r^2`, as the glTF Sample Viewer and Filament use.
+#[inline]
+pub fn charlie_alpha(r: f64) -> f64 {
+    (r * r).max(CHARLIE_ALPHA_MIN)
+}
+
+/// The exponent `m = 1 / (2 alpha)` of the Charlie kernel with `n = v` (see [`charlie_kernel`]).
+#[inline]
+pub fn charlie_exponent(alpha: f64) -> f64 {
+    0.5 / alpha.max(CHARLIE_ALPHA_MIN)
+}
+
+/// Charlie sheen distribution (Estevez & Kulla 2017) for `cos(n, h) = nh`:
+/// `(2 + 1/alpha) sin(θh)^(1/alpha) / 2π`.
+#[inline]
+pub fn d_charlie(nh: f64, alpha: f64) -> f64 {
+    let inv = 1.0 / alpha.max(CHARLIE_ALPHA_MIN);
+    let sin2 = (1.0 - nh * nh).max(0.0);
+    (2.0 + inv) * sin2.powf(0.5 * inv) / (2.0 * PI)
+}
+
+/// The split-sum Charlie kernel `D(h) max(n.l, 0)` with `n = v`, divided by its integral
+/// over the sphere, as a function of `c = n.l`.
+///
+/// With `n = v`, `sin²θh = (1 - c) / 2`, so the kernel is `c (1 - c)^m` up to a constant
+/// (`m = 1 / (2 alpha)`), whose integral `2π / ((m + 1)(m + 2))` is a Beta function: exact,
+/// and free of the underflow of `sin^(1/alpha)` at small alpha.
+#[inline]
+pub fn charlie_kernel(c: f32, m: f32) -> f32 {
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let c = c.min(1.0);
+    c * (m * (-c).ln_1p()).exp() * (m + 1.0) * (m + 2.0) / (2.0 * std::f32::consts::PI)
+}
+
+/// Λ of the Charlie visibility (the fit of Estevez & Kulla 2017 that glTF's
+/// `KHR_materials_sheen` gives) for a direction at `cos = c` from the normal.
+fn lambda_charlie(c: f64, alpha: f64) -> f64 {
+    let l = |x: f64| {
+        let t = (1.0 - alpha) * (1.0 - alpha);
+        let mix = |a: f64, b: f64| a + (b - a) * t;
+        let (a, b, cc, d, e) = (
+            mix(21.5473, 25.3245),
+            mix(3.82987, 3.32435),
+            mix(0.19823, 0.16801),
+            mix(-1.97760, -1.27393),
+            mix(-4.32054, -4.85967),
+        );
+        a / (1.0 + b * x.powf(cc)) + d * x + e
+    };
+    if c.abs() < 0.5 {
+        l(c).exp()
+    } else {
+        (2.0 * l(0.5) - l(1.0 - c)).exp()
+    }
+}
+
+/// Charlie sheen visibility `1 / ((1 + Λ(n.v) + Λ(n.l)) 4 n.v n.l)` (glTF `KHR_materials_sheen`).
+#[inline]
+pub fn v_charlie(nv: f64, nl: f64, alpha: f64) -> f64 {
+    let alpha = alpha.max(CHARLIE_ALPHA_MIN);
+    1.0 / ((1.0 + lambda_charlie(nv, alpha) + lambda_charlie(nl, alpha)) * 4.0 * nv * nl)
+}
+
+/// A prefiltering lobe: which distribution a chain convolves the environment with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lobe {
+    /// GGX (the specular chain).
+    Ggx,
+    /// Charlie (the sheen chain).
+    Charlie,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn charlie_kernel_integrates_to_one_and_matches_d_charlie() {
+        for r in [0.05f64, 0.3, 0.7, 1.0] {
+            let alpha = charlie_alpha(r);
+            let m = charlie_exponent(alpha) as f32;
+            let n = 1_000_000;
+            let (mut s, mut direct) = (0.0f64, 0.0f64);
+            for i in 0..n {
+                let c = (i as f64 + 0.5) / n as f64;
+                s += charlie_kernel(c as f32, m) as f64;
+                direct += d_charlie(((1.0 + c) / 2.0).sqrt(), alpha) * c;
+            }
+            let (s, direct) = (2.0 * PI * s / n as f64, 2.0 * PI * direct / n as f64);
+            assert!((s - 1.0).abs() < 2e-3, "r {r}: integral {s}");
+            // Same shape: the ratio of the two at one point equals the ratio of integrals.
+            let c = 0.3f64;
+            let k = charlie_kernel(c as f32, m) as f64;
+            let d = d_charlie(((1.0 + c) / 2.0).sqrt(), alpha) * c / direct;
+            assert!((k - d).abs() / d < 2e-3, "r {r}: {k} vs {d}");
+        }
+    }
 
     #[test]
     fn kernel_norm_is_one_for_a_lambert_like_lobe_and_four_for_a_mirror() {

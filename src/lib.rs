@@ -30,9 +30,13 @@ pub mod input;
 pub mod manifest;
 pub mod metrics;
 pub mod output;
+#[cfg(feature = "scene")]
+pub mod plan;
 pub mod products;
 pub mod reference;
 pub mod sampling;
+#[cfg(feature = "scene")]
+pub mod scene;
 pub mod sh;
 pub mod stats;
 
@@ -59,18 +63,22 @@ impl Products {
     pub const SH9: Products = Products(8);
     /// The split-sum BRDF LUT.
     pub const BRDF_LUT: Products = Products(16);
-    /// Everything.
+    /// The Charlie-prefiltered sheen chain (and the LUT's sheen channel), for
+    /// `KHR_materials_sheen`.
+    pub const SHEEN: Products = Products(32);
+    /// The default set: everything but the sheen chain.
     pub const ALL: Products = Products(31);
     /// Nothing.
     pub const NONE: Products = Products(0);
 
     /// Names as the CLI and bake.json spell them, in pipeline order.
-    pub const NAMES: [(&'static str, Products); 5] = [
+    pub const NAMES: [(&'static str, Products); 6] = [
         ("skybox", Products::SKYBOX),
         ("specular", Products::SPECULAR),
         ("irradiance", Products::IRRADIANCE),
         ("sh9", Products::SH9),
         ("brdf_lut", Products::BRDF_LUT),
+        ("sheen", Products::SHEEN),
     ];
 
     /// Whether every product of `other` is in `self`.
@@ -91,7 +99,7 @@ impl Products {
                 Some((_, q)) => p = p | *q,
                 None => {
                     return Err(Error::Option(format!(
-                        "unknown product '{item}' (known: skybox, specular, irradiance, sh9, brdf_lut, all)"
+                        "unknown product '{item}' (known: skybox, specular, irradiance, sh9, brdf_lut, sheen, all)"
                     )))
                 }
             }
@@ -100,6 +108,16 @@ impl Products {
             return Err(Error::Option("no product asked for".into()));
         }
         Ok(p)
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// The products of `self` that are not in `other`.
+    pub fn without(self, other: Products) -> Products {
+        Products(self.0 & !other.0)
     }
 
     /// The names of the products in the set.

@@ -87,9 +87,16 @@ enum Command {
         /// Output directory.
         #[arg(short, long, default_value = "baked")]
         out: PathBuf,
-        /// Products: skybox,specular,irradiance,sh9,brdf_lut or all.
-        #[arg(long, default_value = "all")]
-        products: String,
+        /// Products: skybox,specular,irradiance,sh9,brdf_lut,sheen or all (default: all but
+        /// sheen, or what --scene calls for).
+        #[arg(long)]
+        products: Option<String>,
+        /// Bake what this glTF scene's materials call for (see `iblbake plan`).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// With --scene: the environment is also seen as the background (bake the skybox).
+        #[arg(long, requires = "scene")]
+        background: bool,
         /// File formats.
         #[arg(long, value_enum, default_value = "ktx2")]
         format: Format,
@@ -154,6 +161,20 @@ enum Command {
         /// Bake even if the output directory already holds this exact bake.
         #[arg(long)]
         force: bool,
+    },
+    /// Print what a glTF scene (.gltf or .glb) needs baked, and why.
+    Plan {
+        /// The scene.
+        scene: PathBuf,
+        /// The environment is also seen as the background (the skybox is needed).
+        #[arg(long)]
+        background: bool,
+        /// Display face size: the skybox's, and the largest chain base.
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
     },
     /// Bake many environments from a manifest (.toml or .json); see the README.
     Batch {
@@ -238,6 +259,8 @@ fn run(cmd: Command) -> Result<(), String> {
             input,
             out,
             products,
+            scene,
+            background,
             format,
             size,
             source_size,
@@ -260,8 +283,16 @@ fn run(cmd: Command) -> Result<(), String> {
             threads,
             force,
         } => {
+            if products.is_some() && scene.is_some() {
+                return Err(
+                    "--products and --scene both choose the products: pass one of them".into(),
+                );
+            }
             let opts = Options {
-                products: Products::parse(&products).map_err(|e| e.to_string())?,
+                products: match &products {
+                    Some(p) => Products::parse(p).map_err(|e| e.to_string())?,
+                    None => Products::ALL,
+                },
                 format: match format {
                     Format::Ktx2 => OutputFormat::Ktx2,
                     Format::Exr => OutputFormat::Exr,
@@ -303,6 +334,17 @@ fn run(cmd: Command) -> Result<(), String> {
                 },
                 latlong,
                 threads,
+                ..Options::default()
+            };
+            let opts = match &scene {
+                Some(path) => {
+                    let plan = scene_plan(path, background, size)?;
+                    for w in &plan.warnings {
+                        eprintln!("warning: {w}");
+                    }
+                    plan.apply(&opts)
+                }
+                None => opts,
             };
             let t = std::time::Instant::now();
             let res = iblbake::Bake::new(&input)
@@ -312,6 +354,23 @@ fn run(cmd: Command) -> Result<(), String> {
                 .run()
                 .map_err(|e| e.to_string())?;
             summary(&res, t.elapsed().as_secs_f64());
+            Ok(())
+        }
+        Command::Plan {
+            scene,
+            background,
+            size,
+            json,
+        } => {
+            let plan = scene_plan(&scene, background, size)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&plan).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", plan.to_text());
+            }
             Ok(())
         }
         Command::Lut {
@@ -378,6 +437,18 @@ fn run(cmd: Command) -> Result<(), String> {
 }
 
 /// Runs a batch; `Ok(false)` when some job failed.
+/// Reads `path` and plans its bake.
+fn scene_plan(path: &Path, background: bool, size: usize) -> Result<iblbake::plan::Plan, String> {
+    if size == 0 || size > 8192 {
+        return Err(format!("invalid option: --size {size} is outside 1..=8192"));
+    }
+    let scene = iblbake::scene::load(path).map_err(|e| e.to_string())?;
+    Ok(iblbake::plan::plan(
+        &scene,
+        iblbake::plan::Settings { background, size },
+    ))
+}
+
 fn batch(path: &Path, shard: Option<&str>, json: bool) -> Result<bool, String> {
     use iblbake::batch;
     use std::io::IsTerminal;

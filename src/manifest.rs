@@ -71,6 +71,10 @@ pub struct Conventions {
     pub sh_basis: &'static str,
     /// LUT axes and channels.
     pub lut_axes: &'static str,
+    /// The integral the sheen chain holds (when baked).
+    pub sheen_integral: &'static str,
+    /// The LUT's third channel (when the sheen chain is baked).
+    pub lut_sheen_channel: &'static str,
 }
 
 impl Default for Conventions {
@@ -87,6 +91,8 @@ impl Default for Conventions {
             irradiance_integral: "(1/pi) ∫ L(l) max(d.l,0) dl",
             sh_basis: "real SH9, three.js order and constants, no Condon-Shortley phase; radiance L_i = ∫ L Y_i; irradiance E_i = a_l L_i, a = (1, 2/3, 1/4)",
             lut_axes: "column i: n.v = (i+0.5)/W; row j: r = (j+0.5)/H; R = A (scale of F0), G = B (bias)",
+            sheen_integral: "∫ L(l) D_charlie(h) max(n.l,0) dl / ∫ D_charlie(h) max(n.l,0) dl, n = v = d; D_charlie = (2 + 1/alpha) sin(θh)^(1/alpha) / 2pi (Estevez & Kulla 2017), alpha = sheen r^2, r_k = k / (levels - 1)",
+            lut_sheen_channel: crate::products::lut::SHEEN_CHANNEL,
         }
     }
 }
@@ -157,6 +163,9 @@ pub struct LevelInfo {
     pub samples: u32,
     /// The bake's own estimate of this level's relative RMSE (see docs/accuracy.md).
     pub estimated_rel_rmse: f64,
+    /// False for a level copied from the skybox instead of filtered: level 0 of the
+    /// specular chain, and levels outside a scene plan's roughness range.
+    pub filtered: bool,
 }
 
 /// A cube product.
@@ -193,6 +202,8 @@ pub struct LutInfo {
     pub samples: u32,
     /// Geometry term name.
     pub geometry_term: &'static str,
+    /// Channels in order.
+    pub channels: Vec<&'static str>,
     /// Files holding it.
     pub files: Vec<FileInfo>,
 }
@@ -218,6 +229,9 @@ pub struct ProductsInfo {
     /// The specular chain.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub specular: Option<SpecularInfo>,
+    /// The sheen (Charlie) chain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sheen: Option<SpecularInfo>,
     /// The irradiance cube.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub irradiance: Option<CubeInfo>,

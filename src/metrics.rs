@@ -154,11 +154,13 @@ mod tests {
             width: 2,
             height: 1,
             data: vec![[0.5, 0.1], [0.7, 0.2]],
+            sheen: None,
         };
         let b = Lut {
             width: 2,
             height: 1,
             data: vec![[0.5, 0.1], [0.6, 0.25]],
+            sheen: None,
         };
         assert!((compare_luts(&a, &b) - 0.1).abs() < 1e-6);
         let mut s = [[0.0; 3]; 9];

@@ -3,6 +3,7 @@
 //! bake leaves an earlier one untouched and no partial file behind.
 
 use crate::bake::{self, Baked, Options};
+use crate::brdf::Lobe;
 use crate::cube::Cube;
 use crate::encode::{self, ImageData, Precision};
 use crate::error::{Error, Result};
@@ -170,15 +171,26 @@ fn stage_cube(
     Ok((files, clamped))
 }
 
-/// Encodes a LUT as KTX2 (`R16G16`/`R32G32` float) bytes.
+/// Encodes a LUT as KTX2 bytes: `R16G16`/`R32G32` float, or RGBA (A = 1) with the sheen
+/// channel in B.
 pub fn lut_ktx2(lut: &Lut, precision: Precision) -> (Vec<u8>, u64) {
-    let flat: Vec<f32> = lut.data.iter().flat_map(|t| [t[0], t[1]]).collect();
+    let (flat, channels): (Vec<f32>, usize) = match &lut.sheen {
+        None => (lut.data.iter().flat_map(|t| [t[0], t[1]]).collect(), 2),
+        Some(e) => (
+            lut.data
+                .iter()
+                .zip(e)
+                .flat_map(|(t, e)| [t[0], t[1], *e, 1.0])
+                .collect(),
+            4,
+        ),
+    };
     encode::ktx2::encode(
         &ImageData {
             width: lut.width,
             height: lut.height,
             faces: 1,
-            channels: 2,
+            channels,
             levels: &[flat],
         },
         precision,
@@ -199,19 +211,39 @@ fn stage_lut(
         files.push(FileInfo {
             path: "brdf_lut.ktx2".into(),
             container: "ktx2",
-            format: format!("{:?}", encode::ktx2::format(2, precision)),
+            format: format!(
+                "{:?}",
+                encode::ktx2::format(if lut.sheen.is_some() { 4 } else { 2 }, precision)
+            ),
             levels: "0".into(),
             blake3: hash(&bytes),
         });
         st.add("brdf_lut.ktx2", &bytes)?;
     }
     if format.exr() {
-        let bytes =
-            encode::exr::encode_rg(lut.width, lut.height, &lut.data, Path::new("brdf_lut.exr"))?;
+        let name = Path::new("brdf_lut.exr");
+        let (bytes, what) = match &lut.sheen {
+            None => (
+                encode::exr::encode_rg(lut.width, lut.height, &lut.data, name)?,
+                "RG float32",
+            ),
+            Some(e) => {
+                let px: Vec<[f32; 3]> = lut
+                    .data
+                    .iter()
+                    .zip(e)
+                    .map(|(t, e)| [t[0], t[1], *e])
+                    .collect();
+                (
+                    encode::exr::encode_rgb(lut.width, lut.height, &px, name)?,
+                    "RGB float32 (B: charlie sheen albedo)",
+                )
+            }
+        };
         files.push(FileInfo {
             path: "brdf_lut.exr".into(),
             container: "exr",
-            format: "RG float32".into(),
+            format: what.into(),
             levels: "0".into(),
             blake3: hash(&bytes),
         });
@@ -315,16 +347,45 @@ pub fn write(
             files,
         });
     }
-    if let Some((plan, chain)) = &baked.specular {
+    let method = |lobe: &str| {
+        if opts.quality == crate::Quality::Reference {
+            "filtered levels: brute-force quadrature over every source pixel (reference); others: the skybox".to_string()
+        } else {
+            format!(
+                "filtered levels: {} importance sampling ({:?}, {lobe}) of the environment without its bright set, plus the bright set integrated exactly; others: the skybox",
+                if opts.filtered { "filtered" } else { "plain" },
+                opts.sequence
+            )
+        }
+    };
+    let chains = [
+        (
+            "specular",
+            Lobe::Ggx,
+            baked
+                .specular
+                .as_ref()
+                .map(|(p, c)| (p, c, &baked.specular_reports)),
+        ),
+        (
+            "sheen",
+            Lobe::Charlie,
+            baked.sheen.as_ref().map(|(p, c, r)| (p, c, r)),
+        ),
+    ];
+    for (name, lobe, chain) in chains {
+        let Some((plan, chain, reports)) = chain else {
+            continue;
+        };
         let (files, c) = stage_cube(
             &mut st,
-            "specular",
+            name,
             chain,
             opts,
             views.map(|(w, h)| (w, h, usize::MAX)),
         )?;
         clamped += c;
-        products.specular = Some(SpecularInfo {
+        let info = SpecularInfo {
             cube: CubeInfo {
                 face_size: chain[0].size,
                 level_count: chain.len(),
@@ -337,24 +398,24 @@ pub fn write(
                     level: k,
                     size: l.size,
                     roughness: l.roughness,
-                    alpha: l.roughness * l.roughness,
+                    alpha: match lobe {
+                        Lobe::Ggx => l.roughness * l.roughness,
+                        Lobe::Charlie => crate::brdf::charlie_alpha(l.roughness as f64) as f32,
+                    },
                     samples: l.samples,
-                    estimated_rel_rmse: baked
-                        .specular_reports
-                        .get(k)
-                        .map_or(0.0, |r| r.estimated_rel_rmse),
+                    estimated_rel_rmse: reports.get(k).map_or(0.0, |r| r.estimated_rel_rmse),
+                    filtered: opts.filters_level(lobe, k),
                 })
                 .collect(),
-            method: if opts.quality == crate::Quality::Reference {
-                "level 0: the skybox; others: brute-force quadrature over every source pixel (reference)".into()
-            } else {
-                format!(
-                    "level 0: the skybox; others: {} importance sampling ({:?}, GGX) of the environment without its bright set, plus the bright set integrated exactly",
-                    if opts.filtered { "filtered" } else { "plain" },
-                    opts.sequence
-                )
-            },
-        });
+            method: method(match lobe {
+                Lobe::Ggx => "GGX",
+                Lobe::Charlie => "Charlie",
+            }),
+        };
+        match lobe {
+            Lobe::Ggx => products.specular = Some(info),
+            Lobe::Charlie => products.sheen = Some(info),
+        }
     }
     if let Some(cube) = &baked.irradiance {
         let chain = std::slice::from_ref(cube);
@@ -390,6 +451,11 @@ pub fn write(
             height: lut.height,
             samples: opts.lut_samples,
             geometry_term: opts.geometry.name(),
+            channels: if lut.sheen.is_some() {
+                vec!["A", "B", "charlie-sheen-albedo", "1 (unused)"]
+            } else {
+                vec!["A", "B"]
+            },
             files,
         });
     }

@@ -48,13 +48,18 @@ impl Cells {
     }
 
     /// `Σ L K dω / Σ K dω` over every pixel, where `kernel` is a function of `d . l`;
-    /// pixels within `refine` radians of `d` are integrated over `split x split` sub-cells.
-    fn convolve(&self, d: DVec3, kernel: impl Fn(f64) -> f64, refine: f64, split: usize) -> DVec3 {
-        let cos_refine = refine.min(PI).cos();
+    /// pixels whose `d . l` satisfies `refine` are integrated over `split x split` sub-cells.
+    fn convolve(
+        &self,
+        d: DVec3,
+        kernel: impl Fn(f64) -> f64,
+        refine: impl Fn(f64) -> bool,
+        split: usize,
+    ) -> DVec3 {
         let (mut num, mut den) = (DVec3::ZERO, 0.0f64);
         for i in 0..self.dirs.len() {
             let c = d.dot(self.dirs[i]);
-            let k = if split > 1 && c > cos_refine {
+            let k = if split > 1 && refine(c) {
                 let (t0, t1) = equirect::row_theta(self.height, i / self.width);
                 let (p0, p1) = equirect::col_phi(self.width, i % self.width);
                 let mut s = 0.0;
@@ -96,7 +101,28 @@ impl Cells {
         let pixel = PI / self.height as f64;
         let alpha = (r * r).max(1e-4);
         let split = ((32.0 * pixel / alpha).ceil() as usize).clamp(1, 8);
-        self.convolve(d, kernel, 6.0 * alpha + 4.0 * pixel, split)
+        let cos_refine = (6.0 * alpha + 4.0 * pixel).min(PI).cos();
+        self.convolve(d, kernel, move |c| c > cos_refine, split)
+    }
+
+    /// The sheen (Charlie) integral `∫ L D_charlie n.l / ∫ D_charlie n.l` at `d` for sheen
+    /// roughness `r`, with `n = v = d`.
+    pub fn sheen_at(&self, d: DVec3, r: f64) -> DVec3 {
+        let alpha = crate::brdf::charlie_alpha(r);
+        // D_charlie ∝ (sin²θh)^(1/2α) with sin²θh = (1 - c)/2; divided by its value at c = 0
+        // so that small alphas do not underflow (the ratio cancels the constant).
+        let kernel = move |c: f64| {
+            if c <= 0.0 {
+                return 0.0;
+            }
+            let half_angle = (0.5 * (1.0 + c)).sqrt().acos();
+            c * (half_angle.sin().powi(2) / 0.5).powf(0.5 / alpha)
+        };
+        let pixel = PI / self.height as f64;
+        let width = 2.0 * alpha;
+        let split = ((32.0 * pixel / width).ceil() as usize).clamp(1, 8);
+        let hi = 12.0 * width + 4.0 * pixel;
+        self.convolve(d, kernel, move |c| c > -2.0 * pixel && c < hi, split)
     }
 
     /// The irradiance `(1/pi) ∫ L max(d.l, 0) dl` at `d`.
@@ -229,5 +255,43 @@ pub fn lut(width: usize, height: usize, g: GeometryTerm, grid: usize) -> Lut {
         width,
         height,
         data,
+        sheen: None,
     }
+}
+
+/// The reference Charlie sheen albedo at one texel: a `grid x grid` midpoint rule over the
+/// half vector's CDF coordinates `(sin^(2 + 1/alpha) θh, φ / 2π)`, where the measure
+/// `D n.h dω_h` is uniform, so the Charlie spike needs no grid of its own.
+pub fn sheen_texel(nv: f64, roughness: f64, grid: usize) -> f64 {
+    let alpha = crate::brdf::charlie_alpha(roughness);
+    let p = 2.0 + 1.0 / alpha;
+    let v = DVec3::new((1.0 - nv * nv).max(0.0).sqrt(), 0.0, nv);
+    let mut sum = 0.0;
+    for a in 0..grid {
+        let u = (a as f64 + 0.5) / grid as f64;
+        let sin = (u.ln() / p).exp();
+        let cos = (1.0 - sin * sin).max(0.0).sqrt();
+        for b in 0..grid {
+            let phi = 2.0 * PI * (b as f64 + 0.5) / grid as f64;
+            let h = DVec3::new(sin * phi.cos(), sin * phi.sin(), cos);
+            let l = 2.0 * v.dot(h) * h - v;
+            if l.z <= 0.0 || v.dot(h) <= 0.0 {
+                continue;
+            }
+            sum += 4.0 * crate::brdf::v_charlie(nv, l.z, alpha) * l.z * v.dot(h) / cos;
+        }
+    }
+    sum / (grid * grid) as f64
+}
+
+/// The reference sheen channel at `width x height` texel centres.
+pub fn sheen_albedo(width: usize, height: usize, grid: usize) -> Vec<f32> {
+    (0..width * height)
+        .into_par_iter()
+        .map(|i| {
+            let nv = ((i % width) as f64 + 0.5) / width as f64;
+            let r = ((i / width) as f64 + 0.5) / height as f64;
+            sheen_texel(nv, r, grid) as f32
+        })
+        .collect()
 }

@@ -142,6 +142,25 @@ pub fn ggx_visible_normal_pdf(nv: f64, nh: f64, vh: f64, alpha: f64) -> f64 {
     crate::brdf::g1_smith(nv, alpha) * vh.max(0.0) * crate::brdf::d_ggx(nh, alpha) / nv
 }
 
+/// Reflected direction `l` (local frame, `n = v = z`) distributed for the Charlie kernel with
+/// exponent `m` (see [`crate::brdf::charlie_kernel`]): `1 - n.l = u0^(1/(m+1))`, uniform azimuth.
+/// Only directions above the horizon are drawn, since `n = v` reflects the rest below it.
+#[inline]
+pub fn charlie_reflected(u: (f64, f64), m: f64) -> [f64; 3] {
+    // 1 - c = u0^(1/(m+1)), written so that c keeps its digits when m is large.
+    let c = -((u.0.max(1e-300)).ln() / (m + 1.0)).exp_m1();
+    let s = (1.0 - c * c).max(0.0).sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u.1;
+    [s * phi.cos(), s * phi.sin(), c]
+}
+
+/// Density (per solid angle of `l`) of [`charlie_reflected`] at `c = n.l`:
+/// `(m + 1) (1 - c)^m / 2π`.
+#[inline]
+pub fn charlie_reflected_pdf(c: f64, m: f64) -> f64 {
+    (m + 1.0) * (m * (-c).ln_1p()).exp() / (2.0 * std::f64::consts::PI)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

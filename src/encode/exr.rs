@@ -28,7 +28,7 @@ fn to_bytes(
 }
 
 /// RGB texels of a `width x height` image, row-major, as EXR bytes.
-fn encode_rgb(width: usize, height: usize, px: &[[f32; 3]], name: &Path) -> Result<Vec<u8>> {
+pub fn encode_rgb(width: usize, height: usize, px: &[[f32; 3]], name: &Path) -> Result<Vec<u8>> {
     let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
         let t = px[p.y() * width + p.x()];
         (t[0], t[1], t[2])

@@ -16,7 +16,7 @@
 //! `E(N/2) - I = 2 (E(N) - I)`, so the difference is the error itself. The tests check it
 //! against the brute-force truth across fixtures and sample counts.
 
-use crate::brdf;
+use crate::brdf::{self, Lobe};
 use crate::bright::BrightSet;
 use crate::cube::{self, Cube, SeamlessChain};
 use crate::sampling::{self, Sequence};
@@ -76,36 +76,47 @@ struct Sample {
     lod: f32,
 }
 
-/// GGX samples `range` of an `n`-point set for `alpha`, the set shifted by `shift`; each
-/// sample's solid angle is that of one of `n` samples.
+/// Samples `range` of an `n`-point set for `lobe` at `alpha`, the set shifted by `shift`;
+/// each sample's solid angle is that of one of `n` samples.
 fn sample_set(
     range: std::ops::Range<u32>,
     n: u32,
-    alpha: f64,
+    (lobe, alpha): (Lobe, f64),
     source_size: usize,
     m: &Method,
     shift: (f64, f64),
 ) -> Vec<Sample> {
     let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size * source_size) as f64);
+    let exponent = brdf::charlie_exponent(alpha);
     range
         .filter_map(|i| {
-            let h = sampling::ggx_half_vector(m.sequence.point(i, n, shift), alpha);
-            // v = n = z: l = 2 (v.h) h - v
-            let l = [
-                2.0 * h[2] * h[0],
-                2.0 * h[2] * h[1],
-                2.0 * h[2] * h[2] - 1.0,
-            ];
+            let u = m.sequence.point(i, n, shift);
+            let (l, pdf) = match lobe {
+                Lobe::Ggx => {
+                    let h = sampling::ggx_half_vector(u, alpha);
+                    // v = n = z: l = 2 (v.h) h - v
+                    let l = [
+                        2.0 * h[2] * h[0],
+                        2.0 * h[2] * h[1],
+                        2.0 * h[2] * h[2] - 1.0,
+                    ];
+                    (l, sampling::ggx_reflected_pdf(h[2], h[2], alpha))
+                }
+                Lobe::Charlie => {
+                    let l = sampling::charlie_reflected(u, exponent);
+                    (l, sampling::charlie_reflected_pdf(l[2], exponent))
+                }
+            };
             if l[2] <= 0.0 {
                 return None;
             }
-            let pdf = sampling::ggx_reflected_pdf(h[2], h[2], alpha);
             let sample_omega = 1.0 / (n as f64 * pdf);
             let fis = if m.filtered {
                 0.5 * (sample_omega / texel_omega).log2() as f32
             } else {
                 0.0
             };
+            // Both lobes: kernel / pdf is n.l up to a constant, which the ratio cancels.
             Some(Sample {
                 dir: Vec3::new(l[0] as f32, l[1] as f32, l[2] as f32),
                 weight: l[2] as f32,
@@ -143,27 +154,53 @@ fn estimate(set: &[Sample], dim: &SeamlessChain, d: Vec3, t: Vec3, b: Vec3) -> D
     }
 }
 
-/// The bright set's exact contribution for one roughness.
+/// The bright set's exact contribution for one lobe and roughness.
 struct BrightTerm<'a> {
     bright: &'a BrightSet,
-    alpha: f32,
+    lobe: Lobe,
+    /// GGX alpha, or the Charlie exponent `m`.
+    shape: f32,
+    /// The kernel's integral (1 for Charlie, whose kernel comes normalised).
     norm: f32,
-    /// Refine a pixel over sub-cells when `d . dir` exceeds this.
-    near_cos: f32,
+    /// Refine a pixel over sub-cells when `d . dir` lies in this range.
+    near: (f32, f32),
     split: usize,
     subcells: Vec<(Vec3, f32)>,
 }
 
 impl<'a> BrightTerm<'a> {
-    fn new(bright: &'a BrightSet, width: usize, height: usize, alpha: f64) -> Self {
+    fn new(bright: &'a BrightSet, (width, height): (usize, usize), lobe: Lobe, alpha: f64) -> Self {
         let pixel = std::f64::consts::PI / height as f64;
-        let split = ((16.0 * pixel / alpha).ceil() as usize).clamp(1, 8);
-        let near = 4.0 * (alpha + pixel);
+        // The lobe's width (in radians) sets how finely pixels next to it are split.
+        let (shape, norm, width_rad, near) = match lobe {
+            Lobe::Ggx => {
+                let near = 4.0 * (alpha + pixel);
+                (
+                    alpha,
+                    brdf::specular_kernel_norm(alpha),
+                    alpha,
+                    (near.min(std::f64::consts::PI).cos() as f32, 2.0),
+                )
+            }
+            Lobe::Charlie => {
+                // Peaks at n.l = 1 / (m + 1): refine from just below the horizon to well past it.
+                let m = brdf::charlie_exponent(alpha);
+                let w = 1.0 / (m + 2.0);
+                (
+                    m,
+                    1.0,
+                    w,
+                    (-2.0 * pixel as f32, (12.0 * w + 2.0 * pixel) as f32),
+                )
+            }
+        };
+        let split = ((16.0 * pixel / width_rad).ceil() as usize).clamp(1, 8);
         BrightTerm {
             bright,
-            alpha: alpha as f32,
-            norm: brdf::specular_kernel_norm(alpha) as f32,
-            near_cos: near.min(std::f64::consts::PI).cos() as f32,
+            lobe,
+            shape: shape as f32,
+            norm: norm as f32,
+            near,
             split,
             subcells: if split > 1 {
                 bright.subcells(width, height, split)
@@ -174,21 +211,30 @@ impl<'a> BrightTerm<'a> {
     }
 
     #[inline]
+    fn kernel(&self, c: f32) -> f32 {
+        match self.lobe {
+            Lobe::Ggx => brdf::specular_kernel(c, self.shape),
+            Lobe::Charlie => brdf::charlie_kernel(c, self.shape),
+        }
+    }
+
+    #[inline]
     fn eval(&self, d: Vec3) -> Vec3 {
         let m2 = self.split * self.split;
         let mut sum = Vec3::ZERO;
         for (k, p) in self.bright.pixels.iter().enumerate() {
             let c = d.dot(p.dir);
-            if c <= 0.0 {
+            let refine = self.split > 1 && c > self.near.0 && c < self.near.1;
+            if c <= 0.0 && !refine {
                 continue;
             }
-            let k_int = if self.split > 1 && c > self.near_cos {
+            let k_int = if refine {
                 self.subcells[k * m2..(k + 1) * m2]
                     .iter()
-                    .map(|&(dir, omega)| brdf::specular_kernel(d.dot(dir), self.alpha) * omega)
+                    .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
                     .sum::<f32>()
             } else {
-                brdf::specular_kernel(c, self.alpha) * p.solid_angle
+                self.kernel(c) * p.solid_angle
             };
             sum += p.radiance * k_int;
         }
@@ -223,14 +269,12 @@ fn sampling_hash(x: u64) -> u64 {
 /// Filters one level with `samples` per texel; returns the level and its estimated
 /// relative RMSE.
 pub fn filter_level(
-    size: usize,
-    roughness: f32,
-    samples: u32,
+    (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
     src: &Sources,
     method: &Method,
     level_key: u64,
 ) -> (Cube, f64) {
-    if roughness <= 0.0 || samples == 0 {
+    if copies_skybox(lobe, roughness, samples) {
         let c = src
             .skybox
             .iter()
@@ -239,17 +283,20 @@ pub fn filter_level(
             .unwrap_or_else(|| src.skybox[0].downsample(size));
         return (c, 0.0);
     }
-    let alpha = (roughness as f64).powi(2);
+    let alpha = match lobe {
+        Lobe::Ggx => (roughness as f64).powi(2),
+        Lobe::Charlie => brdf::charlie_alpha(roughness as f64),
+    };
     let (n, half) = (samples.max(2), (samples / 2).max(1));
     let base = src.dim.base_size();
     let sets = |shift| {
         [
-            sample_set(0..n, n, alpha, base, method, shift),
-            sample_set(0..half, half, alpha, base, method, shift),
+            sample_set(0..n, n, (lobe, alpha), base, method, shift),
+            sample_set(0..half, half, (lobe, alpha), base, method, shift),
         ]
     };
     let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
-    let term = BrightTerm::new(src.bright, src.source.0, src.source.1, alpha);
+    let term = BrightTerm::new(src.bright, src.source, lobe, alpha);
     let per_texel: Vec<(Vec3, Option<DVec3>)> = {
         use rayon::prelude::*;
         (0..6 * size * size)
@@ -301,20 +348,29 @@ pub fn filter_level(
     (cube, est)
 }
 
-/// Filters every level of `plan`.
-pub fn prefilter(plan: &[LevelPlan], src: &Sources, method: &Method) -> Vec<(Cube, LevelReport)> {
+/// Whether a level is a copy of the skybox's level of its size rather than filtered: GGX at
+/// r = 0 (a mirror), or any level planned with no samples (outside a scene's range).
+pub fn copies_skybox(lobe: Lobe, roughness: f32, samples: u32) -> bool {
+    samples == 0 || (lobe == Lobe::Ggx && roughness <= 0.0)
+}
+
+/// Filters every level of `plan` with `lobe`.
+pub fn prefilter(
+    lobe: Lobe,
+    plan: &[LevelPlan],
+    src: &Sources,
+    method: &Method,
+) -> Vec<(Cube, LevelReport)> {
     plan.iter()
         .enumerate()
         .map(|(k, level)| {
             let (cube, est) = filter_level(
-                level.size,
-                level.roughness,
-                level.samples,
+                (lobe, level.size, level.roughness, level.samples),
                 src,
                 method,
                 k as u64,
             );
-            let samples = if level.roughness <= 0.0 {
+            let samples = if copies_skybox(lobe, level.roughness, level.samples) {
                 0
             } else {
                 level.samples.max(2)
@@ -337,6 +393,7 @@ pub const TARGET_SAFETY: f64 = 0.5;
 /// Filters one level with the fewest samples (doubling from `start`, at most `max`) whose
 /// estimated relative RMSE is at most `target * TARGET_SAFETY`.
 pub fn filter_level_to_target(
+    lobe: Lobe,
     level: &LevelPlan,
     src: &Sources,
     method: &Method,
@@ -346,9 +403,16 @@ pub fn filter_level_to_target(
 ) -> (Cube, LevelReport) {
     let mut n = start.max(2);
     loop {
-        let (cube, est) = filter_level(level.size, level.roughness, n, src, method, level_key);
-        if est <= target * TARGET_SAFETY || n >= max || level.roughness <= 0.0 {
-            let samples = if level.roughness <= 0.0 { 0 } else { n };
+        let copy = copies_skybox(lobe, level.roughness, level.samples);
+        let n_used = if copy { 0 } else { n };
+        let (cube, est) = filter_level(
+            (lobe, level.size, level.roughness, n_used),
+            src,
+            method,
+            level_key,
+        );
+        if est <= target * TARGET_SAFETY || n >= max || copy {
+            let samples = n_used;
             return (
                 cube,
                 LevelReport {

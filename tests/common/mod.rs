@@ -157,6 +157,20 @@ impl Source {
         self.convolve(d, kernel, 6.0 * alpha + 4.0 * pixel, split)
     }
 
+    /// Reference sheen value at `d` for sheen roughness `r >= 0.3` (Charlie D of the half
+    /// vector, `alpha = r^2`; the lobe is wide there, so no sub-cells).
+    pub fn sheen(&self, d: V3, r: f64) -> V3 {
+        let inv = 1.0 / (r * r);
+        let kernel = move |c: f64| {
+            if c <= 0.0 {
+                return 0.0;
+            }
+            let nh = (0.5 * (1.0 + c)).sqrt();
+            (2.0 + inv) * (1.0 - nh * nh).powf(0.5 * inv) / (2.0 * PI) * c
+        };
+        self.convolve(d, kernel, 0.0, 1)
+    }
+
     /// Reference irradiance `(1/pi) ∫ L max(d.l, 0)` at `d`.
     pub fn irradiance(&self, d: V3) -> V3 {
         let mut acc = [0.0; 3];

@@ -1,0 +1,123 @@
+//! The sheen (Charlie) chain and the LUT's sheen channel against independent quadratures.
+
+mod common;
+use common::*;
+use iblbake::{bake, Options, Products};
+use std::f64::consts::PI;
+
+#[test]
+fn sheen_levels_match_brute_force_on_interior_within_two_percent() {
+    let env = load_fixture("interior.exr");
+    let src = Source::from_env(&env);
+    let opts = Options {
+        products: Products::SHEEN,
+        sheen_size: Some(32),
+        ..Options::default()
+    };
+    let baked = bake::bake(&env, &opts).unwrap();
+    let (plan, chain, reports) = baked.sheen.unwrap();
+    assert!(
+        baked.specular.is_none(),
+        "only the sheen chain was asked for"
+    );
+    for (k, (level, cube)) in plan.iter().zip(&chain).enumerate() {
+        assert!(
+            level.samples > 0,
+            "level {k}: every sheen level is filtered"
+        );
+        let r = level.roughness as f64;
+        if r < 0.3 {
+            continue;
+        }
+        let picks = pick_texels(level.size, 128, k as u64 + 3);
+        let err = compare(cube, &src, &picks, |d| src.sheen(d, r));
+        eprintln!(
+            "sheen level {k} ({} px, r {r:.2}): rel RMSE {:.3}% (estimated {:.3}%)",
+            level.size,
+            100.0 * err.rel_rmse,
+            100.0 * reports[k].estimated_rel_rmse
+        );
+        assert!(err.rel_rmse <= 0.02, "level {k}: rel RMSE {}", err.rel_rmse);
+    }
+}
+
+#[test]
+fn sheen_of_a_constant_environment_is_that_constant_at_every_roughness() {
+    let env = iblbake::Environment::from_fn(64, 32, |_| [0.25, 0.5, 2.0]);
+    let opts = Options {
+        products: Products::SHEEN,
+        sheen_size: Some(16),
+        ..Options::default()
+    };
+    let (_, chain, _) = bake::bake(&env, &opts).unwrap().sheen.unwrap();
+    for cube in &chain {
+        for t in &cube.data {
+            for (c, want) in [0.25f32, 0.5, 2.0].iter().enumerate() {
+                assert!((t[c] - want).abs() <= 1e-4 * want, "{t:?}");
+            }
+        }
+    }
+}
+
+/// `∫ D V n.l dl` over the upper hemisphere of `l` on a fine (θ, φ) midpoint grid: no
+/// half-vector sampling, so it shares nothing with the baker's estimator.
+fn sheen_albedo_brute_force(nv: f64, r: f64) -> f64 {
+    let alpha = r * r;
+    let v = [(1.0 - nv * nv).sqrt(), 0.0, nv];
+    let (nt, np) = (1500, 1500);
+    let mut s = 0.0;
+    for i in 0..nt {
+        let t = 0.5 * PI * (i as f64 + 0.5) / nt as f64;
+        let dt = 0.5 * PI / nt as f64;
+        for j in 0..np {
+            let p = 2.0 * PI * (j as f64 + 0.5) / np as f64;
+            let l = [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()];
+            let h = normalize([l[0] + v[0], l[1] + v[1], l[2] + v[2]]);
+            let d = iblbake::brdf::d_charlie(h[2], alpha);
+            let vis = iblbake::brdf::v_charlie(nv, l[2], alpha);
+            s += d * vis * l[2] * t.sin() * dt * (2.0 * PI / np as f64);
+        }
+    }
+    s
+}
+
+#[test]
+fn lut_sheen_channel_matches_a_hemisphere_quadrature_and_stays_in_range() {
+    let opts = Options {
+        products: Products::BRDF_LUT | Products::SHEEN,
+        lut_size: 16,
+        sheen_size: Some(8),
+        ..Options::default()
+    };
+    let env = iblbake::Environment::from_fn(16, 8, |_| [1.0; 3]);
+    let lut = bake::bake(&env, &opts).unwrap().lut.unwrap();
+    let e = lut
+        .sheen
+        .expect("the sheen channel is baked with the sheen chain");
+    // Not bounded by 1: the Charlie visibility fit lets the albedo exceed 1 at grazing n.v
+    // and low roughness (the quadrature below agrees), so only finiteness and sign hold.
+    for v in &e {
+        assert!(v.is_finite() && *v >= 0.0, "albedo {v}");
+    }
+    let mut worst = 0.0f64;
+    for (i, j) in [(1, 6), (4, 8), (8, 10), (12, 15), (15, 12), (6, 5), (2, 1)] {
+        let nv = (i as f64 + 0.5) / 16.0;
+        let r = (j as f64 + 0.5) / 16.0;
+        let want = sheen_albedo_brute_force(nv, r);
+        let got = e[j * 16 + i] as f64;
+        eprintln!("n.v {nv:.3} r {r:.3}: baked {got:.5}, quadrature {want:.5}");
+        worst = worst.max((got - want).abs());
+    }
+    assert!(worst < 5e-3, "largest difference {worst}");
+    // Without the sheen chain the LUT stays two channels.
+    let plain = bake::bake(
+        &env,
+        &Options {
+            products: Products::BRDF_LUT,
+            lut_size: 16,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    assert!(plain.lut.unwrap().sheen.is_none());
+}
