@@ -208,6 +208,51 @@ pub fn default_resolution(size: usize) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The chain `n` wide for `range` (levels down to 8 px), with the worst resolution over the
+/// levels lookups in `range` read; a GGX mirror level counts as resolved only at `max_size`.
+pub fn shape_at(lobe: Lobe, range: Span, n: usize, max_size: usize, bound: f64) -> ChainPlan {
+    let levels = chain_levels(n);
+    let last = levels - 1;
+    let (lo, hi) = if last == 0 {
+        (0, 0)
+    } else {
+        (
+            ((range.min as f64 * last as f64).floor() as usize).min(last),
+            ((range.max as f64 * last as f64).ceil() as usize).min(last),
+        )
+    };
+    let worst = (lo..=hi)
+        .map(|k| {
+            let r = if last == 0 {
+                0.0
+            } else {
+                k as f64 / last as f64
+            };
+            if lobe == Lobe::Ggx && r == 0.0 {
+                // The mirror level is the environment itself: only the display size will do.
+                if n == max_size {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            } else {
+                resolution(lobe, r, (n >> k).max(1))
+            }
+        })
+        .fold(f64::INFINITY, f64::min);
+    ChainPlan {
+        size: n,
+        levels,
+        level_roughness: (0..levels)
+            .map(|k| crate::products::specular::linear_roughness(k, levels))
+            .collect(),
+        roughness: [range.min, range.max],
+        filtered: [lo, hi],
+        resolution: worst,
+        resolution_bound: bound,
+    }
+}
+
 /// The smallest chain (base a power-of-two fraction of `max_size`, at least 8 px) whose
 /// levels that lookups in `range` read all reach `bound`; `max_size` when none does.
 pub fn shape_chain(lobe: Lobe, range: Span, max_size: usize, bound: f64) -> ChainPlan {
@@ -216,53 +261,11 @@ pub fn shape_chain(lobe: Lobe, range: Span, max_size: usize, bound: f64) -> Chai
         sizes.push(sizes.last().expect("non-empty") / 2);
     }
     sizes.reverse();
-    let shape = |n: usize| {
-        let levels = chain_levels(n);
-        let last = levels - 1;
-        let (lo, hi) = if last == 0 {
-            (0, 0)
-        } else {
-            (
-                ((range.min as f64 * last as f64).floor() as usize).min(last),
-                ((range.max as f64 * last as f64).ceil() as usize).min(last),
-            )
-        };
-        let worst = (lo..=hi)
-            .map(|k| {
-                let r = if last == 0 {
-                    0.0
-                } else {
-                    k as f64 / last as f64
-                };
-                if lobe == Lobe::Ggx && r == 0.0 {
-                    // The mirror level is the environment itself: only the display size will do.
-                    if n == max_size {
-                        f64::INFINITY
-                    } else {
-                        0.0
-                    }
-                } else {
-                    resolution(lobe, r, (n >> k).max(1))
-                }
-            })
-            .fold(f64::INFINITY, f64::min);
-        ChainPlan {
-            size: n,
-            levels,
-            level_roughness: (0..levels)
-                .map(|k| crate::products::specular::linear_roughness(k, levels))
-                .collect(),
-            roughness: [range.min, range.max],
-            filtered: [lo, hi],
-            resolution: worst,
-            resolution_bound: bound,
-        }
-    };
     sizes
         .iter()
-        .map(|&n| shape(n))
+        .map(|&n| shape_at(lobe, range, n, max_size, bound))
         .find(|c| c.resolution >= bound)
-        .unwrap_or_else(|| shape(max_size))
+        .unwrap_or_else(|| shape_at(lobe, range, max_size, max_size, bound))
 }
 
 fn union(a: Option<Span>, b: Span) -> Option<Span> {
