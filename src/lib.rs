@@ -2,7 +2,9 @@
 //!
 //! The pipeline, one module a step: [`input`] (load, validate) → [`products::skybox`]
 //! (area-resample onto a [`cube`], mip chain) → the other [`products`] (GGX specular chain,
-//! irradiance, SH9, BRDF LUT) → [`encode`] (KTX2, EXR) → [`manifest`] (`bake.json`).
+//! Charlie sheen chain, irradiance, SH9, BRDF LUT) → [`encode`] (KTX2, EXR) → [`manifest`]
+//! (`bake.json`). With the `scene` feature (default), `scene` reads a glTF scene's materials
+//! and `plan` turns them into the options that bake only what the scene calls for.
 //! Math lives apart from I/O: [`equirect`], [`cube`], [`sampling`], [`brdf`], [`sh`], [`bright`].
 //!
 //! ```no_run

@@ -1,4 +1,5 @@
-//! The GGX prefiltered specular chain (split sum, Karis 2013).
+//! The prefiltered chains: GGX specular (split sum, Karis 2013) and, with the same machinery,
+//! the Charlie sheen chain ([`Lobe::Charlie`]).
 //!
 //! Level `k` holds `∫ L(l) D(h) n.l dl / ∫ D(h) n.l dl` with `n = v = d` at roughness `r_k`.
 //! The integral is split in two:

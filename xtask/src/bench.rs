@@ -1,6 +1,6 @@
 //! `cargo xtask bench`: wall time of a default full bake of a 1024x512 fixture, from file to
 //! files (load, every product, encode, write), median of several runs, at all cores and at
-//! one thread in the same run. Writes docs/bench.md.
+//! one thread in the same run, and what each test scene's plan saves. Writes docs/bench.md.
 
 use crate::{machine, median, root, time};
 use iblbake::{Bake, Options};
@@ -116,6 +116,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
+    plan_savings(&mut md, runs, &out)?;
     let _ = writeln!(md);
     for (f, m, ratio) in summary {
         let _ = writeln!(
@@ -127,5 +128,93 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let path = root().join("docs").join("bench.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Bytes of every file a bake wrote.
+fn bytes_of(res: &iblbake::Outputs) -> u64 {
+    res.files
+        .iter()
+        .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
+        .sum()
+}
+
+/// The saving of each test scene's plan: the planned bake of interior.exr against the full
+/// default bake, runs interleaved so that both see the same machine.
+fn plan_savings(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
+    let input = root().join("fixtures").join("interior.exr");
+    let dir = root().join("fixtures").join("scenes");
+    let mut scenes: Vec<_> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")))
+        .collect();
+    scenes.sort();
+    let mut jobs: Vec<(String, Options)> = vec![("full default bake".into(), Options::default())];
+    for (s, background) in scenes.iter().map(|s| (s, false)).chain(
+        scenes
+            .iter()
+            .filter(|s| s.ends_with("cloth.gltf"))
+            .map(|s| (s, true)),
+    ) {
+        let scene = iblbake::scene::load(s).map_err(|e| e.to_string())?;
+        let plan = iblbake::plan::plan(
+            &scene,
+            iblbake::plan::Settings {
+                background,
+                ..Default::default()
+            },
+        );
+        let name = s.file_name().unwrap().to_string_lossy().to_string();
+        let label = if background {
+            format!("{name} --background")
+        } else {
+            name
+        };
+        jobs.push((
+            format!("{label} ({})", plan.products.join(", ")),
+            plan.apply(&Options::default()),
+        ));
+    }
+    let mut walls = vec![Vec::new(); jobs.len()];
+    let mut bytes = vec![0u64; jobs.len()];
+    for _ in 0..runs {
+        for (i, (_, opts)) in jobs.iter().enumerate() {
+            let (secs, res) = time(|| {
+                Bake::new(&input)
+                    .out_dir(out.join(i.to_string()))
+                    .options(opts.clone())
+                    .force(true)
+                    .run()
+            });
+            bytes[i] = bytes_of(&res.map_err(|e| e.to_string())?);
+            walls[i].push(secs);
+        }
+    }
+    let full = (median(walls[0].clone()), bytes[0]);
+    let _ = writeln!(
+        md,
+        "
+## What a scene plan saves
+
+Each test scene of `fixtures/scenes` planned (`iblbake plan`) and baked from interior.exr, against the full default bake, runs interleaved ({runs} each, median). Bytes: every file written, bake.json included.
+"
+    );
+    let _ = writeln!(
+        md,
+        "| plan (products) | median s | time vs full | bytes | bytes vs full |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for (i, (label, _)) in jobs.iter().enumerate() {
+        let m = median(walls[i].clone());
+        let _ = writeln!(
+            md,
+            "| {label} | {m:.3} | {:.2}x | {} | {:.3}x |",
+            m / full.0,
+            bytes[i],
+            bytes[i] as f64 / full.1 as f64
+        );
+        println!("{label}: median {m:.3} s, {} bytes", bytes[i]);
+    }
     Ok(())
 }
