@@ -29,6 +29,11 @@ pub struct JobOptions {
     pub lut_size: Option<usize>,
     /// LUT geometry term.
     pub geometry: Option<GeometryTerm>,
+    /// A glTF scene (relative to the manifest): bake only what it calls for (instead of
+    /// `products`).
+    pub scene: Option<PathBuf>,
+    /// With `scene`: the environment is also seen as the background.
+    pub background: Option<bool>,
 }
 
 /// One job of a manifest.
@@ -136,6 +141,33 @@ pub struct JobReport {
     pub error: Option<String>,
 }
 
+/// `bake` limited to the job's scene plan, when the job (or the defaults) names a scene.
+fn with_scene(bake: Bake, m: &Manifest, job: &Job, base: &Path) -> Result<Bake> {
+    let Some(scene) = job.options.scene.as_ref().or(m.defaults.scene.as_ref()) else {
+        return Ok(bake);
+    };
+    if job.options.products.is_some() || m.defaults.products.is_some() {
+        return Err(Error::Option(
+            "products and scene both choose the products: set one of them".into(),
+        ));
+    }
+    let background = job
+        .options
+        .background
+        .or(m.defaults.background)
+        .unwrap_or(false);
+    #[cfg(feature = "scene")]
+    return Ok(bake.scene(base.join(scene), background));
+    #[cfg(not(feature = "scene"))]
+    {
+        let _ = (base, background);
+        Err(Error::Option(format!(
+            "{}: a scene needs iblbake built with the scene feature",
+            scene.display()
+        )))
+    }
+}
+
 /// Runs one job of `m` (paths relative to `base`).
 pub fn run_job(m: &Manifest, index: usize, base: &Path) -> JobReport {
     let job = &m.job[index];
@@ -144,10 +176,10 @@ pub fn run_job(m: &Manifest, index: usize, base: &Path) -> JobReport {
         let mut o = Options::default();
         apply(&mut o, &m.defaults)?;
         apply(&mut o, &job.options)?;
-        Bake::new(base.join(&job.input))
+        let bake = Bake::new(base.join(&job.input))
             .out_dir(base.join(&job.out))
-            .options(o)
-            .run()
+            .options(o);
+        with_scene(bake, m, job, base)?.run()
     })();
     let (status, files, error) = match result {
         Ok(out) => {

@@ -201,6 +201,8 @@ pub struct Bake {
     options: Options,
     force: bool,
     cargo_rerun: bool,
+    #[cfg(feature = "scene")]
+    scene: Option<(PathBuf, bool)>,
 }
 
 impl Bake {
@@ -212,7 +214,18 @@ impl Bake {
             options: Options::default(),
             force: false,
             cargo_rerun: false,
+            #[cfg(feature = "scene")]
+            scene: None,
         }
+    }
+
+    /// Bakes only what the glTF scene at `path` calls for (see `iblbake::plan`); `background`:
+    /// the environment is also seen behind the scene. The plan replaces the products and
+    /// chain shapes of the options; other options stay.
+    #[cfg(feature = "scene")]
+    pub fn scene(mut self, path: impl AsRef<Path>, background: bool) -> Self {
+        self.scene = Some((path.as_ref().to_path_buf(), background));
+        self
     }
 
     /// Bakes even when the output directory already holds this exact bake (default: reuse it).
@@ -268,6 +281,19 @@ impl Bake {
     pub fn run(&self) -> Result<Outputs> {
         if self.cargo_rerun {
             println!("cargo:rerun-if-changed={}", self.input.display());
+        }
+        #[cfg(feature = "scene")]
+        if let Some((path, background)) = &self.scene {
+            if self.cargo_rerun {
+                println!("cargo:rerun-if-changed={}", path.display());
+            }
+            let scene = scene::load(path)?;
+            let settings = plan::Settings {
+                background: *background,
+                size: self.options.size,
+            };
+            let planned = plan::plan(&scene, settings).apply(&self.options);
+            return output::run(&self.input, &self.out_dir, &planned, self.force);
         }
         output::run(&self.input, &self.out_dir, &self.options, self.force)
     }

@@ -120,3 +120,47 @@ fn a_bad_manifest_is_refused_in_one_line() {
         "{err}"
     );
 }
+
+#[test]
+fn a_job_with_a_scene_bakes_its_plan_and_scene_with_products_fails_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let sunrise = fixture("sunrise.exr");
+    let scene = fixture("scenes").join("rough.gltf");
+    let m = format!(
+        r#"
+[defaults]
+lut_size = 8
+
+[[job]]
+input = "{0}"
+out = "out/rough"
+scene = "{1}"
+
+[[job]]
+input = "{0}"
+out = "out/both"
+scene = "{1}"
+products = "specular"
+"#,
+        sunrise.display(),
+        scene.display()
+    );
+    let p = dir.path().join("pipeline.toml");
+    std::fs::write(&p, m).unwrap();
+    let (code, v, _) = batch(&[p.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 2, "{v}");
+    assert_eq!(v["jobs"][0]["status"], "baked");
+    assert_eq!(v["jobs"][1]["status"], "failed");
+    assert!(v["jobs"][1]["error"]
+        .as_str()
+        .unwrap()
+        .contains("products and scene"));
+    let bake: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/rough/bake.json")).unwrap())
+            .unwrap();
+    assert!(bake["options"]["scene_plan"]["scene"]
+        .as_str()
+        .unwrap()
+        .ends_with("rough.gltf"));
+    assert!(bake["products"].get("skybox").is_none());
+}

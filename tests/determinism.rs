@@ -6,6 +6,8 @@ use iblbake::{Bake, Options, OutputFormat, Products};
 
 fn opts(threads: usize) -> Options {
     Options {
+        // Every product, the sheen chain and the LUT's sheen channel included.
+        products: Products::ALL | Products::SHEEN,
         size: 32,
         irradiance_size: 8,
         lut_size: 16,

@@ -183,3 +183,26 @@ fn a_planned_level_is_as_accurate_as_a_default_one_and_skipped_levels_are_the_sk
         }
     }
 }
+
+#[test]
+fn the_library_bakes_a_scene_plan_and_its_cache_follows_the_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("sunrise.exr");
+    let run = |scene: &str, bg: bool| {
+        iblbake::Bake::new(&input)
+            .out_dir(dir.path())
+            .scene(fixture("scenes").join(scene), bg)
+            .run()
+            .unwrap()
+    };
+    let first = run("rough.gltf", false);
+    assert!(!first.cached);
+    assert!(!first.files.iter().any(|f| f.ends_with("skybox.ktx2")));
+    assert!(
+        run("rough.gltf", false).cached,
+        "same scene, same plan: the cache answers"
+    );
+    let bg = run("rough.gltf", true);
+    assert!(!bg.cached, "the background flag changes the plan");
+    assert!(bg.files.iter().any(|f| f.ends_with("skybox.ktx2")));
+}

@@ -121,3 +121,34 @@ fn lut_sheen_channel_matches_a_hemisphere_quadrature_and_stays_in_range() {
     .unwrap();
     assert!(plain.lut.unwrap().sheen.is_none());
 }
+
+#[test]
+fn reference_quality_sheen_agrees_with_the_sampled_chain() {
+    let env = load_fixture("sunrise.exr");
+    let base = Options {
+        products: Products::SHEEN,
+        sheen_size: Some(8),
+        ..Options::default()
+    };
+    let fast = bake::bake(&env, &base).unwrap().sheen.unwrap();
+    let reference = bake::bake(
+        &env,
+        &Options {
+            quality: iblbake::Quality::Reference,
+            ..base
+        },
+    )
+    .unwrap()
+    .sheen
+    .unwrap();
+    for (k, (a, b)) in fast.1.iter().zip(&reference.1).enumerate() {
+        assert_eq!(reference.0[k].samples, 0, "the reference samples nothing");
+        let rel = iblbake::metrics::compare_cubes(a, b).rel_rmse;
+        eprintln!(
+            "level {k} (r {}): rel RMSE vs reference {:.3}%",
+            fast.0[k].roughness,
+            100.0 * rel
+        );
+        assert!(rel < 0.02, "level {k}: {rel}");
+    }
+}
