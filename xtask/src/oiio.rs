@@ -293,48 +293,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .flat_map(|c| c.files.clone())
             .collect::<Vec<_>>()
         {
-            if file.container != "exr" {
-                continue;
-            }
-            let path = out.join(&file.path);
-            let theirs = oiio_stats(&t, &path)?;
-            let ours = &stats::of_file(&path, false).map_err(|e| e.to_string())?[0];
-            for d in differences(ours, &theirs, 3, 1e-6, 1e-9) {
-                failures.push(format!("{f} {}: iblbake stats vs OIIO: {d}", file.path));
-            }
-            checked += 1;
-            // Invariants on OIIO's numbers.
-            for (c, ch) in theirs.channels.iter().enumerate().take(3) {
-                if ch.nan != 0 || ch.inf != 0 {
-                    failures.push(format!("{f} {}: NaN/Inf in channel {c}", file.path));
-                }
-                if ch.min < 0.0 {
-                    failures.push(format!("{f} {}: min {} < 0", file.path, ch.min));
-                }
-                if ch.max > src_max[c] * (1.0 + 1e-6) {
-                    failures.push(format!(
-                        "{f} {}: max {} above the source's {}",
-                        file.path, ch.max, src_max[c]
-                    ));
-                }
-            }
-            // The same level in the KTX2, within half precision.
-            if !file.path.ends_with("_latlong.exr") {
-                let product = file.path.split(['_', '.']).next().unwrap_or("");
-                let level: usize = file.levels.parse().unwrap_or(0);
-                let ktx = ktx2_level_stats(&out.join(format!("{product}.ktx2")))?;
-                match ktx.get(level) {
-                    Some(k) => {
-                        for d in differences(k, &theirs, 3, 1e-3, 1e-6) {
-                            failures.push(format!(
-                                "{f} {} vs {product}.ktx2 level {level}: {d}",
-                                file.path
-                            ));
-                        }
-                    }
-                    None => failures.push(format!("{f}: {product}.ktx2 has no level {level}")),
-                }
-                checked += 1;
+            if file.container == "exr" {
+                checked += check_cube_exr(&t, &out, file, &src_max, f, &mut failures)?;
             }
         }
         let (rms, psnr) = idiff_psnr(
@@ -348,6 +308,65 @@ pub fn run(args: &[String]) -> Result<(), String> {
         if psnr < MIN_PSNR_DB {
             failures.push(format!("{f}: lat-long view of specular level 0 vs input: PSNR {psnr:.1} dB < {MIN_PSNR_DB}"));
         }
+    }
+
+    // A scene plan with sheen: the sheen chain's EXR levels and the three-channel LUT.
+    {
+        let f = "interior.exr (cloth.gltf plan)";
+        let input = root().join("fixtures").join("interior.exr");
+        let src_max: Vec<f64> = oiio_stats(&t, &input)?
+            .channels
+            .iter()
+            .map(|c| c.max)
+            .collect();
+        let out = work.join("cloth");
+        let opts = Options {
+            format: OutputFormat::Both,
+            ..Options::default()
+        };
+        let res = Bake::new(&input)
+            .out_dir(&out)
+            .options(opts)
+            .scene(root().join("fixtures/scenes/cloth.gltf"), false)
+            .force(true)
+            .run()
+            .map_err(|e| e.to_string())?;
+        let manifest = res
+            .manifest
+            .as_ref()
+            .ok_or("a forced bake has a manifest")?;
+        let sheen = manifest
+            .products
+            .sheen
+            .as_ref()
+            .ok_or("the cloth plan bakes a sheen chain")?;
+        for file in sheen.cube.files.iter().filter(|f| f.container == "exr") {
+            checked += check_cube_exr(&t, &out, file, &src_max, f, &mut failures)?;
+        }
+        // The LUT: EXR RGB against the KTX2's first three channels; the sheen albedo is
+        // finite and non-negative.
+        let exr = oiio_stats(&t, &out.join("brdf_lut.exr"))?;
+        let ktx = ktx2_level_stats(&out.join("brdf_lut.ktx2"))?;
+        if exr.channels.len() != 3 {
+            failures.push(format!(
+                "{f}: brdf_lut.exr has {} channels, expected 3",
+                exr.channels.len()
+            ));
+        }
+        match ktx.first() {
+            Some(k) => {
+                for d in differences(k, &exr, 3, 1e-3, 1e-6) {
+                    failures.push(format!("{f}: brdf_lut.exr vs brdf_lut.ktx2: {d}"));
+                }
+            }
+            None => failures.push(format!("{f}: brdf_lut.ktx2 has no level")),
+        }
+        if let Some(b) = exr.channels.get(2) {
+            if b.nan != 0 || b.inf != 0 || b.min < 0.0 || b.avg <= 0.0 {
+                failures.push(format!("{f}: sheen albedo channel {b:?}"));
+            }
+        }
+        checked += 2;
     }
 
     // A constant environment: every EXR's average is the constant.
@@ -435,4 +454,59 @@ pub fn run(args: &[String]) -> Result<(), String> {
         println!("oiio: {checked} passed, {} failed", failures.len());
         Err(format!("OIIO check: {} disagreements", failures.len()))
     }
+}
+
+/// Checks one cube EXR a bake wrote against OIIO: our statistics, OIIO's invariants (no
+/// NaN/Inf, min >= 0, max <= the source's), and the same level of the product's KTX2.
+/// Returns how many comparisons it made.
+fn check_cube_exr(
+    t: &Tools,
+    out: &Path,
+    file: &iblbake::manifest::FileInfo,
+    src_max: &[f64],
+    f: &str,
+    failures: &mut Vec<String>,
+) -> Result<usize, String> {
+    let mut checked = 0;
+    let path = out.join(&file.path);
+    let theirs = oiio_stats(t, &path)?;
+    let ours = &stats::of_file(&path, false).map_err(|e| e.to_string())?[0];
+    for d in differences(ours, &theirs, 3, 1e-6, 1e-9) {
+        failures.push(format!("{f} {}: iblbake stats vs OIIO: {d}", file.path));
+    }
+    checked += 1;
+    // Invariants on OIIO's numbers.
+    for (c, ch) in theirs.channels.iter().enumerate().take(3) {
+        if ch.nan != 0 || ch.inf != 0 {
+            failures.push(format!("{f} {}: NaN/Inf in channel {c}", file.path));
+        }
+        if ch.min < 0.0 {
+            failures.push(format!("{f} {}: min {} < 0", file.path, ch.min));
+        }
+        if ch.max > src_max[c] * (1.0 + 1e-6) {
+            failures.push(format!(
+                "{f} {}: max {} above the source's {}",
+                file.path, ch.max, src_max[c]
+            ));
+        }
+    }
+    // The same level in the KTX2, within half precision.
+    if !file.path.ends_with("_latlong.exr") {
+        let product = file.path.split(['_', '.']).next().unwrap_or("");
+        let level: usize = file.levels.parse().unwrap_or(0);
+        let ktx = ktx2_level_stats(&out.join(format!("{product}.ktx2")))?;
+        match ktx.get(level) {
+            Some(k) => {
+                for d in differences(k, &theirs, 3, 1e-3, 1e-6) {
+                    failures.push(format!(
+                        "{f} {} vs {product}.ktx2 level {level}: {d}",
+                        file.path
+                    ));
+                }
+            }
+            None => failures.push(format!("{f}: {product}.ktx2 has no level {level}")),
+        }
+        checked += 1;
+    }
+    Ok(checked)
 }
