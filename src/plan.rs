@@ -436,6 +436,31 @@ impl Needs {
                 fmt_span(i.span)
             ));
         }
+        if let Some(e) = m.emissive_strength {
+            self.notes.push(format!(
+                "{who}: KHR_materials_emissive_strength {e}: light the surface emits, added after shading: nothing from the environment"
+            ));
+        }
+        if m.dispersion {
+            self.notes.push(format!(
+                "{who}: KHR_materials_dispersion: spreads the refracted direction per wavelength; it reads the same levels as transmission: nothing more"
+            ));
+        }
+        if let Some(d) = &m.diffuse_transmission {
+            if m.metallic.span.min < 1.0 {
+                self.diffuse = true;
+                self.reason(
+                    "irradiance",
+                    m,
+                    "KHR_materials_diffuse_transmission",
+                    format!(
+                        "{} ({}): light through the surface is the irradiance of the opposite side, -n",
+                        fmt_span(d.span),
+                        d.source
+                    ),
+                );
+            }
+        }
         if m.metallic.span.min < 1.0 && transmission.min < 1.0 {
             let w = (1.0 - m.metallic.span.min) * (1.0 - transmission.min);
             self.diffuse = true;
@@ -592,7 +617,7 @@ impl Plan {
         }
         let chain = |c: &ChainPlan| {
             format!(
-                "{} px, {} levels (r = {}), roughness {}..{}: levels {}..{} filtered (resolution {:.1} >= {:.1})",
+                "{} px, {} levels (r = {}), roughness {}: levels {}..{} filtered (resolution {:.1} >= {:.1})",
                 c.size,
                 c.levels,
                 c.level_roughness
@@ -600,8 +625,10 @@ impl Plan {
                     .map(|r| format!("{r:.2}"))
                     .collect::<Vec<_>>()
                     .join(", "),
-                (c.roughness[0] * 1000.0).round() / 1000.0,
-                (c.roughness[1] * 1000.0).round() / 1000.0,
+                fmt_span(Span {
+                    min: c.roughness[0],
+                    max: c.roughness[1]
+                }),
                 c.filtered[0],
                 c.filtered[1],
                 c.resolution.min(999.0),
@@ -614,11 +641,11 @@ impl Plan {
                 "specular" => self.specular.as_ref().map(chain).unwrap_or_default(),
                 "sheen" => self.sheen.as_ref().map(chain).unwrap_or_default(),
                 "irradiance" if self.specular_from_irradiance => {
-                    "32 px; also serves the specular lookups".into()
+                    "cube; also serves the specular lookups".into()
                 }
-                "irradiance" => "32 px".into(),
+                "irradiance" => "cube".into(),
                 "sh9" => "9 RGB coefficients".into(),
-                "brdf_lut" => format!("128 x 128: {}", self.lut_channels.join(", ")),
+                "brdf_lut" => self.lut_channels.join(", "),
                 _ => String::new(),
             };
             let _ = writeln!(s, "  {p:<10} {detail}");

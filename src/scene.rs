@@ -90,6 +90,12 @@ pub struct Material {
     pub anisotropy: Option<Property>,
     /// `KHR_materials_iridescence` factor, when present and not 0.
     pub iridescence: Option<Property>,
+    /// `KHR_materials_diffuse_transmission` factor, when present and not 0.
+    pub diffuse_transmission: Option<Property>,
+    /// `KHR_materials_dispersion` is present.
+    pub dispersion: bool,
+    /// `KHR_materials_emissive_strength`, when present.
+    pub emissive_strength: Option<f32>,
     /// Extensions on the material that this reader does not interpret.
     pub other_extensions: Vec<String>,
 }
@@ -307,6 +313,9 @@ fn default_material() -> Material {
         specular: None,
         anisotropy: None,
         iridescence: None,
+        diffuse_transmission: None,
+        dispersion: false,
+        emissive_strength: None,
         other_extensions: Vec::new(),
     }
 }
@@ -335,7 +344,7 @@ fn tex(v: &Value, key: &str) -> Option<TexRef> {
 const CHANNEL: [&str; 4] = ["R", "G", "B", "A"];
 
 /// Extensions whose effect on the IBL this reader knows.
-const KNOWN: [&str; 10] = [
+const KNOWN: [&str; 12] = [
     "KHR_materials_unlit",
     "KHR_materials_clearcoat",
     "KHR_materials_sheen",
@@ -346,6 +355,8 @@ const KNOWN: [&str; 10] = [
     "KHR_materials_anisotropy",
     "KHR_materials_iridescence",
     "KHR_materials_emissive_strength",
+    "KHR_materials_diffuse_transmission",
+    "KHR_materials_dispersion",
 ];
 
 impl Reader<'_> {
@@ -564,6 +575,17 @@ impl Reader<'_> {
             }
             None => None,
         };
+        let diffuse_transmission = match e("KHR_materials_diffuse_transmission") {
+            Some(a) => {
+                let p = self.property(
+                    num(a, "diffuseTransmissionFactor").unwrap_or(0.0),
+                    tex(a, "diffuseTransmissionTexture"),
+                    3,
+                )?;
+                (!p.span.is_zero()).then_some(p)
+            }
+            None => None,
+        };
         let mut other_extensions: Vec<String> = ext
             .keys()
             .filter(|k| !KNOWN.contains(&k.as_str()))
@@ -584,6 +606,10 @@ impl Reader<'_> {
             specular,
             anisotropy,
             iridescence,
+            diffuse_transmission,
+            dispersion: ext.contains_key("KHR_materials_dispersion"),
+            emissive_strength: e("KHR_materials_emissive_strength")
+                .map(|v| num(v, "emissiveStrength").unwrap_or(1.0)),
             other_extensions,
         })
     }

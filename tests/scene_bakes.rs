@@ -206,3 +206,18 @@ fn the_library_bakes_a_scene_plan_and_its_cache_follows_the_plan() {
     assert!(!bg.cached, "the background flag changes the plan");
     assert!(bg.files.iter().any(|f| f.ends_with("skybox.ktx2")));
 }
+
+#[test]
+fn the_readme_plan_example_is_what_the_binary_prints() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+    let cmd = "$ iblbake plan fixtures/scenes/cloth.gltf\n";
+    let start = readme.find(cmd).expect("README shows a plan") + cmd.len();
+    let shown = &readme[start..start + readme[start..].find("```").unwrap()];
+    let o = Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args(["plan", "fixtures/scenes/cloth.gltf"])
+        .current_dir(root)
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8(o.stdout).unwrap(), shown);
+}

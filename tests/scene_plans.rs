@@ -267,6 +267,8 @@ fn volume_anisotropy_iridescence_specular_and_ior_alone_change_nothing() {
         json!({"KHR_materials_iridescence": {"iridescenceFactor": 1.0}}),
         json!({"KHR_materials_specular": {"specularFactor": 0.5, "specularColorFactor": [1.0, 0.8, 0.8]}}),
         json!({"KHR_materials_ior": {"ior": 1.7}}),
+        json!({"KHR_materials_dispersion": {"dispersion": 0.5}}),
+        json!({"KHR_materials_emissive_strength": {"emissiveStrength": 5.0}}),
     ] {
         let p = plan_of(json!([material(0.5, 0.4, ext.clone())]), false);
         assert_eq!(decisions(&p), decisions(&base), "{ext}");
@@ -274,6 +276,7 @@ fn volume_anisotropy_iridescence_specular_and_ior_alone_change_nothing() {
             p.notes.len() > base.notes.len(),
             "{ext}: the plan says why nothing changed"
         );
+        assert!(p.warnings.is_empty(), "{ext}: {:?}", p.warnings);
     }
 }
 
@@ -355,5 +358,41 @@ fn an_undecodable_texture_is_taken_as_the_full_range_with_a_warning() {
         s.warnings.iter().any(|w| w.contains("missing.png")),
         "{:?}",
         s.warnings
+    );
+}
+
+#[test]
+fn diffuse_transmission_on_a_metal_brings_in_irradiance() {
+    let metal = plan_of(json!([material(1.0, 0.4, json!({}))]), false);
+    assert!(!products(&metal).contains(Products::IRRADIANCE));
+    let leaf = plan_of(
+        json!([material(
+            0.99,
+            0.4,
+            json!({"KHR_materials_diffuse_transmission": {"diffuseTransmissionFactor": 0.5}})
+        )]),
+        false,
+    );
+    assert!(products(&leaf).contains(Products::IRRADIANCE));
+    assert!(leaf
+        .reasons
+        .iter()
+        .any(|r| r.property == "KHR_materials_diffuse_transmission"));
+}
+
+#[test]
+fn an_unknown_material_extension_is_a_warning_not_a_change() {
+    let base = plan_of(json!([material(1.0, 0.4, json!({}))]), false);
+    let p = plan_of(
+        json!([material(1.0, 0.4, json!({"VENDOR_materials_glitter": {}}))]),
+        false,
+    );
+    assert_eq!(decisions(&p), decisions(&base));
+    assert!(
+        p.warnings
+            .iter()
+            .any(|w| w.contains("VENDOR_materials_glitter")),
+        "{:?}",
+        p.warnings
     );
 }
