@@ -288,10 +288,7 @@ impl Bake {
                 println!("cargo:rerun-if-changed={}", path.display());
             }
             let scene = scene::load(path)?;
-            let settings = plan::Settings {
-                background: *background,
-                size: self.options.size,
-            };
+            let settings = plan::Settings::of(&self.options, *background);
             let planned = plan::plan(&scene, settings).apply(&self.options);
             return output::run(&self.input, &self.out_dir, &planned, self.force);
         }

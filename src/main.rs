@@ -91,7 +91,8 @@ enum Command {
         /// sheen, or what --scene calls for).
         #[arg(long)]
         products: Option<String>,
-        /// Bake what this glTF scene's materials call for (see `iblbake plan`).
+        /// Bake what this glTF scene's materials call for (see `iblbake plan`): the plan sets
+        /// the products, chain sizes (at most --size) and levels.
         #[arg(long)]
         scene: Option<PathBuf>,
         /// With --scene: the environment is also seen as the background (bake the skybox).
@@ -338,7 +339,7 @@ fn run(cmd: Command) -> Result<(), String> {
             };
             let opts = match &scene {
                 Some(path) => {
-                    let plan = scene_plan(path, background, size)?;
+                    let plan = scene_plan(path, iblbake::plan::Settings::of(&opts, background))?;
                     for w in &plan.warnings {
                         eprintln!("warning: {w}");
                     }
@@ -362,7 +363,12 @@ fn run(cmd: Command) -> Result<(), String> {
             size,
             json,
         } => {
-            let plan = scene_plan(&scene, background, size)?;
+            let settings = iblbake::plan::Settings {
+                background,
+                size,
+                ..Default::default()
+            };
+            let plan = scene_plan(&scene, settings)?;
             if json {
                 println!(
                     "{}",
@@ -438,15 +444,18 @@ fn run(cmd: Command) -> Result<(), String> {
 
 /// Runs a batch; `Ok(false)` when some job failed.
 /// Reads `path` and plans its bake.
-fn scene_plan(path: &Path, background: bool, size: usize) -> Result<iblbake::plan::Plan, String> {
-    if size == 0 || size > 8192 {
-        return Err(format!("invalid option: --size {size} is outside 1..=8192"));
+fn scene_plan(
+    path: &Path,
+    settings: iblbake::plan::Settings,
+) -> Result<iblbake::plan::Plan, String> {
+    if settings.size == 0 || settings.size > 8192 {
+        return Err(format!(
+            "invalid option: --size {} is outside 1..=8192",
+            settings.size
+        ));
     }
     let scene = iblbake::scene::load(path).map_err(|e| e.to_string())?;
-    Ok(iblbake::plan::plan(
-        &scene,
-        iblbake::plan::Settings { background, size },
-    ))
+    Ok(iblbake::plan::plan(&scene, settings))
 }
 
 fn batch(path: &Path, shard: Option<&str>, json: bool) -> Result<bool, String> {

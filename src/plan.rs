@@ -36,14 +36,27 @@ pub struct Settings {
     pub background: bool,
     /// Display face size: the skybox's, and the largest chain base.
     pub size: usize,
+    /// Irradiance face size (reported; the plan does not change it).
+    pub irradiance_size: usize,
+    /// LUT width and height (reported; the plan does not change it).
+    pub lut_size: usize,
+}
+
+impl Settings {
+    /// The settings a bake with `opts` plans under.
+    pub fn of(opts: &Options, background: bool) -> Self {
+        Settings {
+            background,
+            size: opts.size,
+            irradiance_size: opts.irradiance_size,
+            lut_size: opts.lut_size,
+        }
+    }
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings {
-            background: false,
-            size: Options::default().size,
-        }
+        Settings::of(&Options::default(), false)
     }
 }
 
@@ -103,6 +116,10 @@ pub struct Plan {
     pub sheen: Option<ChainPlan>,
     /// The LUT's channels, when baked.
     pub lut_channels: Vec<&'static str>,
+    /// Irradiance face size and LUT size, as the bake will use them.
+    pub irradiance_size: usize,
+    /// LUT width and height.
+    pub lut_size: usize,
     /// Why each product is there (one line a material and property).
     pub reasons: Vec<Reason>,
     /// Properties present that need nothing beyond the plan, and why.
@@ -567,6 +584,8 @@ pub fn plan(scene: &Scene, settings: Settings) -> Plan {
         specular_from_irradiance: from_irradiance,
         sheen,
         lut_channels,
+        irradiance_size: settings.irradiance_size,
+        lut_size: settings.lut_size,
         reasons: needs.reasons,
         notes: needs.notes,
         warnings: needs.warnings,
@@ -640,12 +659,18 @@ impl Plan {
                 "skybox" => format!("{} px", self.skybox_size.unwrap_or(0)),
                 "specular" => self.specular.as_ref().map(chain).unwrap_or_default(),
                 "sheen" => self.sheen.as_ref().map(chain).unwrap_or_default(),
-                "irradiance" if self.specular_from_irradiance => {
-                    "cube; also serves the specular lookups".into()
-                }
-                "irradiance" => "cube".into(),
+                "irradiance" if self.specular_from_irradiance => format!(
+                    "{} px; also serves the specular lookups",
+                    self.irradiance_size
+                ),
+                "irradiance" => format!("{} px", self.irradiance_size),
                 "sh9" => "9 RGB coefficients".into(),
-                "brdf_lut" => self.lut_channels.join(", "),
+                "brdf_lut" => format!(
+                    "{} x {}: {}",
+                    self.lut_size,
+                    self.lut_size,
+                    self.lut_channels.join(", ")
+                ),
                 _ => String::new(),
             };
             let _ = writeln!(s, "  {p:<10} {detail}");

@@ -437,6 +437,18 @@ impl Reader<'_> {
         })
     }
 
+    /// An extension's `factor_key` (default 0) times channel `ch` of its `tex_key` texture,
+    /// when the extension is present and the product is not 0.
+    fn nonzero(
+        &mut self,
+        ext: Option<&Value>,
+        (factor_key, tex_key, ch): (&str, &str, usize),
+    ) -> Result<Option<Property>> {
+        let Some(v) = ext else { return Ok(None) };
+        let p = self.property(num(v, factor_key).unwrap_or(0.0), tex(v, tex_key), ch)?;
+        Ok((!p.span.is_zero()).then_some(p))
+    }
+
     fn material(&mut self, i: usize) -> Result<Material> {
         let m = &self.doc.materials[i];
         let name = m.name.clone();
@@ -453,23 +465,17 @@ impl Reader<'_> {
         let metallic = self.property(mf, mrt, 2)?;
         let e = |k: &str| ext.get(k);
 
-        let clearcoat = match e("KHR_materials_clearcoat") {
-            Some(c) => {
-                let strength = self.property(
-                    num(c, "clearcoatFactor").unwrap_or(0.0),
-                    tex(c, "clearcoatTexture"),
-                    0,
-                )?;
-                let roughness = self.property(
-                    num(c, "clearcoatRoughnessFactor").unwrap_or(0.0),
-                    tex(c, "clearcoatRoughnessTexture"),
+        let coat = e("KHR_materials_clearcoat");
+        let clearcoat = match self.nonzero(coat, ("clearcoatFactor", "clearcoatTexture", 0))? {
+            Some(strength) => Some(Layer {
+                strength,
+                roughness: self.property(
+                    coat.and_then(|c| num(c, "clearcoatRoughnessFactor"))
+                        .unwrap_or(0.0),
+                    coat.and_then(|c| tex(c, "clearcoatRoughnessTexture")),
                     1,
-                )?;
-                (!strength.span.is_zero()).then_some(Layer {
-                    strength,
-                    roughness,
-                })
-            }
+                )?,
+            }),
             None => None,
         };
         let sheen = match e("KHR_materials_sheen") {
@@ -505,17 +511,10 @@ impl Reader<'_> {
             }
             None => None,
         };
-        let transmission = match e("KHR_materials_transmission") {
-            Some(t) => {
-                let p = self.property(
-                    num(t, "transmissionFactor").unwrap_or(0.0),
-                    tex(t, "transmissionTexture"),
-                    0,
-                )?;
-                (!p.span.is_zero()).then_some(p)
-            }
-            None => None,
-        };
+        let transmission = self.nonzero(
+            e("KHR_materials_transmission"),
+            ("transmissionFactor", "transmissionTexture", 0),
+        )?;
         let volume = match e("KHR_materials_volume") {
             Some(v) => {
                 let f = num(v, "thicknessFactor").unwrap_or(0.0);
@@ -553,39 +552,18 @@ impl Reader<'_> {
             }
             None => None,
         };
-        let anisotropy = match e("KHR_materials_anisotropy") {
-            Some(a) => {
-                let p = self.property(
-                    num(a, "anisotropyStrength").unwrap_or(0.0),
-                    tex(a, "anisotropyTexture"),
-                    2,
-                )?;
-                (!p.span.is_zero()).then_some(p)
-            }
-            None => None,
-        };
-        let iridescence = match e("KHR_materials_iridescence") {
-            Some(a) => {
-                let p = self.property(
-                    num(a, "iridescenceFactor").unwrap_or(0.0),
-                    tex(a, "iridescenceTexture"),
-                    0,
-                )?;
-                (!p.span.is_zero()).then_some(p)
-            }
-            None => None,
-        };
-        let diffuse_transmission = match e("KHR_materials_diffuse_transmission") {
-            Some(a) => {
-                let p = self.property(
-                    num(a, "diffuseTransmissionFactor").unwrap_or(0.0),
-                    tex(a, "diffuseTransmissionTexture"),
-                    3,
-                )?;
-                (!p.span.is_zero()).then_some(p)
-            }
-            None => None,
-        };
+        let anisotropy = self.nonzero(
+            e("KHR_materials_anisotropy"),
+            ("anisotropyStrength", "anisotropyTexture", 2),
+        )?;
+        let iridescence = self.nonzero(
+            e("KHR_materials_iridescence"),
+            ("iridescenceFactor", "iridescenceTexture", 0),
+        )?;
+        let diffuse_transmission = self.nonzero(
+            e("KHR_materials_diffuse_transmission"),
+            ("diffuseTransmissionFactor", "diffuseTransmissionTexture", 3),
+        )?;
         let mut other_extensions: Vec<String> = ext
             .keys()
             .filter(|k| !KNOWN.contains(&k.as_str()))
