@@ -396,3 +396,69 @@ fn an_unknown_material_extension_is_a_warning_not_a_change() {
         p.warnings
     );
 }
+
+/// A data URI holding `img` encoded as PNG or JPEG.
+fn data_uri(img: &image::DynamicImage, format: image::ImageFormat) -> String {
+    use base64::Engine as _;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, format).unwrap();
+    let mime = if format == image::ImageFormat::Png {
+        "image/png"
+    } else {
+        "image/jpeg"
+    };
+    format!(
+        "data:{mime};base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes.into_inner())
+    )
+}
+
+fn textured_doc(material: Value, uri: String) -> Plan {
+    plan_of_doc(json!({
+        "asset": {"version": "2.0"},
+        "materials": [material],
+        "textures": [{"source": 0}],
+        "images": [{"uri": uri}]
+    }))
+}
+
+fn plan_of_doc(doc: Value) -> Plan {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.gltf");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    plan::plan(&scene::load(&path).unwrap(), Settings::default())
+}
+
+#[test]
+fn a_jpeg_roughness_texture_in_a_data_uri_is_read_on_its_green_channel() {
+    // Green runs 0.5..0.75 left to right; red and blue are full range (must not matter).
+    let img = image::RgbImage::from_fn(32, 8, |x, _| {
+        image::Rgb([(x * 8) as u8, 128 + (x * 2) as u8, 255 - (x * 8) as u8])
+    });
+    let uri = data_uri(&image::DynamicImage::ImageRgb8(img), image::ImageFormat::Jpeg);
+    let p = textured_doc(
+        json!({"pbrMetallicRoughness": {"metallicFactor": 1.0, "roughnessFactor": 1.0,
+               "metallicRoughnessTexture": {"index": 0}}}),
+        uri,
+    );
+    let [lo, hi] = p.specular.unwrap().roughness;
+    // JPEG is lossy: within a few levels of 128/255 and 190/255.
+    assert!((lo - 128.0 / 255.0).abs() < 0.03 && (hi - 190.0 / 255.0).abs() < 0.03, "{lo}..{hi}");
+}
+
+#[test]
+fn sheen_roughness_comes_from_the_alpha_of_the_sheen_roughness_texture() {
+    // Alpha 0.2..0.6; RGB held at 1 so that only alpha could move the range.
+    let img = image::RgbaImage::from_fn(16, 1, |x, _| {
+        image::Rgba([255, 255, 255, 51 + (x as u8) * 6 + if x == 15 { 12 } else { 0 }])
+    });
+    let uri = data_uri(&image::DynamicImage::ImageRgba8(img), image::ImageFormat::Png);
+    let p = textured_doc(
+        json!({"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.8},
+               "extensions": {"KHR_materials_sheen": {"sheenColorFactor": [1.0, 1.0, 1.0],
+                   "sheenRoughnessFactor": 1.0, "sheenRoughnessTexture": {"index": 0}}}}),
+        uri,
+    );
+    let [lo, hi] = p.sheen.unwrap().roughness;
+    assert!((lo - 0.2).abs() < 1e-6 && (hi - 153.0 / 255.0).abs() < 1e-6, "{lo}..{hi}");
+}
