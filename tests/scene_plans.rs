@@ -435,7 +435,10 @@ fn a_jpeg_roughness_texture_in_a_data_uri_is_read_on_its_green_channel() {
     let img = image::RgbImage::from_fn(32, 8, |x, _| {
         image::Rgb([(x * 8) as u8, 128 + (x * 2) as u8, 255 - (x * 8) as u8])
     });
-    let uri = data_uri(&image::DynamicImage::ImageRgb8(img), image::ImageFormat::Jpeg);
+    let uri = data_uri(
+        &image::DynamicImage::ImageRgb8(img),
+        image::ImageFormat::Jpeg,
+    );
     let p = textured_doc(
         json!({"pbrMetallicRoughness": {"metallicFactor": 1.0, "roughnessFactor": 1.0,
                "metallicRoughnessTexture": {"index": 0}}}),
@@ -443,16 +446,27 @@ fn a_jpeg_roughness_texture_in_a_data_uri_is_read_on_its_green_channel() {
     );
     let [lo, hi] = p.specular.unwrap().roughness;
     // JPEG is lossy: within a few levels of 128/255 and 190/255.
-    assert!((lo - 128.0 / 255.0).abs() < 0.03 && (hi - 190.0 / 255.0).abs() < 0.03, "{lo}..{hi}");
+    assert!(
+        (lo - 128.0 / 255.0).abs() < 0.03 && (hi - 190.0 / 255.0).abs() < 0.03,
+        "{lo}..{hi}"
+    );
 }
 
 #[test]
 fn sheen_roughness_comes_from_the_alpha_of_the_sheen_roughness_texture() {
     // Alpha 0.2..0.6; RGB held at 1 so that only alpha could move the range.
     let img = image::RgbaImage::from_fn(16, 1, |x, _| {
-        image::Rgba([255, 255, 255, 51 + (x as u8) * 6 + if x == 15 { 12 } else { 0 }])
+        image::Rgba([
+            255,
+            255,
+            255,
+            51 + (x as u8) * 6 + if x == 15 { 12 } else { 0 },
+        ])
     });
-    let uri = data_uri(&image::DynamicImage::ImageRgba8(img), image::ImageFormat::Png);
+    let uri = data_uri(
+        &image::DynamicImage::ImageRgba8(img),
+        image::ImageFormat::Png,
+    );
     let p = textured_doc(
         json!({"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.8},
                "extensions": {"KHR_materials_sheen": {"sheenColorFactor": [1.0, 1.0, 1.0],
@@ -460,5 +474,53 @@ fn sheen_roughness_comes_from_the_alpha_of_the_sheen_roughness_texture() {
         uri,
     );
     let [lo, hi] = p.sheen.unwrap().roughness;
-    assert!((lo - 0.2).abs() < 1e-6 && (hi - 153.0 / 255.0).abs() < 1e-6, "{lo}..{hi}");
+    assert!(
+        (lo - 0.2).abs() < 1e-6 && (hi - 153.0 / 255.0).abs() < 1e-6,
+        "{lo}..{hi}"
+    );
+}
+
+#[test]
+fn the_khronos_clearcoat_test_asset_plans_its_coats_and_textures() {
+    let s = scene::load(&fixture("ClearCoatTest/ClearCoatTest.gltf")).unwrap();
+    assert_eq!(s.materials.len(), 19, "every material is on a mesh");
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let by_name = |n: &str| s.materials.iter().find(|m| m.name == n).unwrap();
+    // Clearcoat only on the six "Coated" materials.
+    let coated: Vec<&str> = s
+        .materials
+        .iter()
+        .filter(|m| m.clearcoat.is_some())
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(coated.len(), 6, "{coated:?}");
+    assert!(coated.iter().all(|n| n.ends_with("_Coated")), "{coated:?}");
+    // Roughness stripes: the clearcoat roughness comes from RoughnessStripes.png's green.
+    let stripes = by_name("RoughVariations_Coated")
+        .clearcoat
+        .as_ref()
+        .unwrap();
+    assert!(
+        stripes.roughness.source.contains("texture"),
+        "{:?}",
+        stripes.roughness
+    );
+    assert!(stripes.roughness.span.min < stripes.roughness.span.max);
+    // Partial coating: the strength spans the red channel of PartialCoating.png, 0..1.
+    let partial = by_name("Partial_Coated").clearcoat.as_ref().unwrap();
+    assert_eq!(
+        (partial.strength.span.min, partial.strength.span.max),
+        (0.0, 1.0)
+    );
+    let p = plan::plan(&s, Settings::default());
+    let spec = p.specular.as_ref().unwrap();
+    // The sharpest lobe is the 0.03 coating: the full chain, every level filtered but 0.
+    assert_eq!((spec.size, spec.filtered), (256, [0, 5]));
+    assert_eq!(
+        p.reasons
+            .iter()
+            .filter(|r| r.property == "KHR_materials_clearcoat.clearcoatRoughness")
+            .count(),
+        6
+    );
 }

@@ -150,6 +150,8 @@ fn plan_savings(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(
         .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")))
         .collect();
     scenes.sort();
+    // The real asset (Khronos' ClearCoatTest, CC BY 4.0) lives in its own directory.
+    scenes.push(dir.join("ClearCoatTest").join("ClearCoatTest.gltf"));
     let mut jobs: Vec<(String, Options)> = vec![("full default bake".into(), Options::default())];
     for (s, background) in scenes.iter().map(|s| (s, false)).chain(
         scenes
