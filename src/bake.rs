@@ -1,6 +1,6 @@
 //! The in-memory bake: options, and the pipeline from an environment to its products.
 //! Only the products asked for are computed; the skybox chain is made once and feeds
-//! the specular filter, and the dim chain feeds both specular and irradiance.
+//! the specular and sheen filters, and the dim chain feeds them and irradiance.
 
 use crate::brdf::Lobe;
 use crate::bright::{self, BrightSet};

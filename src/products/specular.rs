@@ -180,7 +180,8 @@ impl<'a> BrightTerm<'a> {
                     alpha,
                     brdf::specular_kernel_norm(alpha),
                     alpha,
-                    (near.min(std::f64::consts::PI).cos() as f32, 2.0),
+                    // Only pixels above the horizon, as GGX with n = v has nothing below it.
+                    (near.min(std::f64::consts::PI).cos().max(0.0) as f32, 2.0),
                 )
             }
             Lobe::Charlie => {
