@@ -733,19 +733,21 @@ fn decode_channels(bytes: &[u8]) -> std::result::Result<Channels, String> {
     let img = std::panic::catch_unwind(|| image::load_from_memory(bytes))
         .map_err(|_| "the image decoder failed".to_string())?
         .map_err(|e| e.to_string())?;
-    let rgba = img.to_rgba32f();
-    let mut c = [Span {
-        min: f32::INFINITY,
-        max: f32::NEG_INFINITY,
-    }; 4];
-    for p in rgba.pixels() {
-        for k in 0..4 {
-            c[k].min = c[k].min.min(p.0[k]);
-            c[k].max = c[k].max.max(p.0[k]);
-        }
-    }
+    // 16 bits a channel is exact for 8- and 16-bit images at half the memory of f32.
+    let rgba = img.to_rgba16();
     if rgba.width() == 0 || rgba.height() == 0 {
         return Err("the image is empty".into());
     }
+    let (mut lo, mut hi) = ([u16::MAX; 4], [0u16; 4]);
+    for p in rgba.pixels() {
+        for k in 0..4 {
+            lo[k] = lo[k].min(p.0[k]);
+            hi[k] = hi[k].max(p.0[k]);
+        }
+    }
+    let c = std::array::from_fn(|k| Span {
+        min: lo[k] as f32 / 65535.0,
+        max: hi[k] as f32 / 65535.0,
+    });
     Ok(c)
 }
