@@ -25,8 +25,17 @@ fn expected(stem: &str) -> BTreeMap<String, ImageStats> {
 /// Statistics of every EXR a default bake writes, computed from the in-memory products
 /// after `tamper` (which a broken writer would be).
 fn fresh(name: &str, tamper: impl Fn(&mut bake::Baked)) -> BTreeMap<String, ImageStats> {
+    fresh_with(name, &Options::default(), tamper)
+}
+
+/// [`fresh`] with `opts`: the products baked are whatever `opts` asks for.
+fn fresh_with(
+    name: &str,
+    opts: &Options,
+    tamper: impl Fn(&mut bake::Baked),
+) -> BTreeMap<String, ImageStats> {
     let env = input::load(&fixture(name), Default::default()).unwrap().env;
-    let mut b = bake::bake(&env, &Options::default()).unwrap();
+    let mut b = bake::bake(&env, opts).unwrap();
     tamper(&mut b);
     let mut out = BTreeMap::new();
     let mut add = |file: String, c: &iblbake::cube::Cube| {
@@ -36,19 +45,35 @@ fn fresh(name: &str, tamper: impl Fn(&mut bake::Baked)) -> BTreeMap<String, Imag
             of_values(&file, c.size, 6 * c.size, &["R", "G", "B"], &flat),
         );
     };
-    for (k, c) in b.skybox.unwrap().iter().enumerate() {
+    for (k, c) in b.skybox.iter().flatten().enumerate() {
         add(format!("skybox_mip{k}.exr"), c);
     }
-    for (k, c) in b.specular.unwrap().1.iter().enumerate() {
+    for (k, c) in b.specular.iter().flat_map(|s| &s.1).enumerate() {
         add(format!("specular_mip{k}.exr"), c);
     }
-    add("irradiance.exr".into(), b.irradiance.as_ref().unwrap());
-    let lut = b.lut.unwrap();
-    let flat: Vec<f32> = lut.data.iter().flatten().copied().collect();
-    out.insert(
-        "brdf_lut.exr".into(),
-        of_values("brdf_lut.exr", lut.width, lut.height, &["R", "G"], &flat),
-    );
+    for (k, c) in b.sheen.iter().flat_map(|s| &s.1).enumerate() {
+        add(format!("sheen_mip{k}.exr"), c);
+    }
+    if let Some(c) = &b.irradiance {
+        add("irradiance.exr".into(), c);
+    }
+    if let Some(lut) = b.lut {
+        let (flat, channels): (Vec<f32>, &[&str]) = match &lut.sheen {
+            None => (lut.data.iter().flatten().copied().collect(), &["R", "G"]),
+            Some(e) => (
+                lut.data
+                    .iter()
+                    .zip(e)
+                    .flat_map(|(t, e)| [t[0], t[1], *e])
+                    .collect(),
+                &["R", "G", "B"],
+            ),
+        };
+        out.insert(
+            "brdf_lut.exr".into(),
+            of_values("brdf_lut.exr", lut.width, lut.height, channels, &flat),
+        );
+    }
     out
 }
 
@@ -92,6 +117,17 @@ fn bakes_of_every_fixture_match_their_golden_statistics() {
         let bad = mismatches(&fresh(name, |_| {}), &expected(stem));
         assert!(bad.is_empty(), "{name}:\n{}", bad.join("\n"));
     }
+}
+
+#[test]
+fn a_scene_planned_bake_with_sheen_matches_its_golden_statistics() {
+    let scene = iblbake::scene::load(&fixture("scenes").join("cloth.gltf")).unwrap();
+    let plan = iblbake::plan::plan(&scene, iblbake::plan::Settings::default());
+    let opts = plan.apply(&Options::default());
+    let got = fresh_with("interior.exr", &opts, |_| {});
+    assert!(got.contains_key("sheen_mip1.exr") && !got.contains_key("skybox_mip0.exr"));
+    let bad = mismatches(&got, &expected("interior_cloth"));
+    assert!(bad.is_empty(), "cloth plan:\n{}", bad.join("\n"));
 }
 
 #[test]

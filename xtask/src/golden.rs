@@ -1,5 +1,6 @@
 //! `cargo xtask golden`: regenerates `fixtures/expected/<fixture>.json`, OpenImageIO's
-//! statistics of every EXR of each fixture's default bake. `tests/golden.rs` compares
+//! statistics of every EXR of each fixture's default bake, and `interior_cloth.json`, those of
+//! interior.exr baked with the `fixtures/scenes/cloth.gltf` plan (sheen chain, RGB LUT). `tests/golden.rs` compares
 //! fresh bakes against them on any machine, without Python.
 
 use crate::oiio::{oiio_stats, tools};
@@ -18,17 +19,27 @@ pub fn run(args: &[String]) -> Result<(), String> {
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let work = root().join("target").join("golden");
     let _ = std::fs::remove_dir_all(&work);
-    for f in FIXTURES {
-        let out = work.join(f.trim_end_matches(".exr"));
+    let jobs = FIXTURES
+        .iter()
+        .map(|f| (f.trim_end_matches(".exr").to_string(), *f, None))
+        .chain([(
+            "interior_cloth".to_string(),
+            "interior.exr",
+            Some(root().join("fixtures/scenes/cloth.gltf")),
+        )]);
+    for (stem, f, scene) in jobs {
+        let out = work.join(&stem);
         let opts = Options {
             format: OutputFormat::Exr,
             ..Options::default()
         };
-        let res = Bake::new(root().join("fixtures").join(f))
+        let mut bake = Bake::new(root().join("fixtures").join(f))
             .out_dir(&out)
-            .options(opts)
-            .run()
-            .map_err(|e| e.to_string())?;
+            .options(opts);
+        if let Some(s) = scene {
+            bake = bake.scene(s, false);
+        }
+        let res = bake.run().map_err(|e| e.to_string())?;
         let mut stats = BTreeMap::new();
         for p in res
             .files
@@ -44,7 +55,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             s.label = name.clone();
             stats.insert(name, s);
         }
-        let path = dir.join(format!("{}.json", f.trim_end_matches(".exr")));
+        let path = dir.join(format!("{stem}.json"));
         let json = serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())?;
         std::fs::write(&path, json + "\n").map_err(|e| e.to_string())?;
         println!("wrote {} ({} files)", path.display(), stats.len());
