@@ -115,7 +115,8 @@ impl Cells {
             if c <= 0.0 {
                 return 0.0;
             }
-            let half_angle = (0.5 * (1.0 + c)).sqrt().acos();
+            // c can round a hair above 1 for a pixel at d itself.
+            let half_angle = (0.5 * (1.0 + c.min(1.0))).sqrt().acos();
             c * (half_angle.sin().powi(2) / 0.5).powf(0.5 / alpha)
         };
         let pixel = PI / self.height as f64;

@@ -11,7 +11,8 @@ fn sheen_levels_match_brute_force_on_interior_within_two_percent() {
     let src = Source::from_env(&env);
     let opts = Options {
         products: Products::SHEEN,
-        sheen_size: Some(32),
+        // 64 px: levels at r = 0, 1/3, 2/3, 1; r >= 0.3 are compared.
+        sheen_size: Some(64),
         ..Options::default()
     };
     let baked = bake::bake(&env, &opts).unwrap();
@@ -150,5 +151,23 @@ fn reference_quality_sheen_agrees_with_the_sampled_chain() {
             100.0 * rel
         );
         assert!(rel < 0.02, "level {k}: {rel}");
+    }
+}
+
+#[test]
+fn the_reference_sheen_is_finite_in_the_direction_of_a_source_pixel() {
+    // An f32 cube direction widened to f64 can be a hair longer than 1, so that n.l rounds
+    // above 1 for the pixel at d; the kernel must not turn that into NaN.
+    let env = iblbake::Environment::from_fn(64, 32, |d| [1.0 + d.y as f32, 1.0, 1.0]);
+    let cells = iblbake::reference::Cells::new(&env);
+    for (col, row) in [(0usize, 5usize), (17, 16), (40, 30)] {
+        let d = iblbake::equirect::pixel_dir(64, 32, col, row) * (1.0 + 1e-7);
+        for r in [0.05, 1.0 / 3.0, 1.0] {
+            let v = cells.sheen_at(d, r);
+            assert!(
+                v.is_finite() && v.min_element() > 0.0,
+                "pixel ({col}, {row}) r {r}: {v}"
+            );
+        }
     }
 }

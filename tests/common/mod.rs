@@ -165,8 +165,8 @@ impl Source {
             if c <= 0.0 {
                 return 0.0;
             }
-            let nh = (0.5 * (1.0 + c)).sqrt();
-            (2.0 + inv) * (1.0 - nh * nh).powf(0.5 * inv) / (2.0 * PI) * c
+            let nh = (0.5 * (1.0 + c.min(1.0))).sqrt();
+            (2.0 + inv) * (1.0 - nh * nh).max(0.0).powf(0.5 * inv) / (2.0 * PI) * c
         };
         self.convolve(d, kernel, 0.0, 1)
     }

@@ -282,6 +282,75 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let _ = writeln!(md);
 
+    // The sheen (Charlie) chain, as a scene plan with sheen bakes it (64 px, 4 levels).
+    let _ = writeln!(md, "## Sheen chain (Charlie, 64 px)\n");
+    let _ = writeln!(md, "The chain `--products sheen` bakes at 64 px: levels at sheen roughness 0, 1/3, 2/3, 1 (64, 32, 16, 8 px), every level filtered. At r = 0 the Charlie lobe (alpha clamped at 1e-4) is a ring around the horizon thinner than a source pixel: both the bake and the reference integrate the bright pixels near it over 8x8 sub-cells, so their agreement there is the limit of either.\n");
+    let _ = writeln!(md, "| preset | fixture | sheen ms | samples per level | r 0 rel RMSE / max % | r 1/3 | r 2/3 | r 1 | worst est % |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let sheen_opts = |q| Options {
+        products: Products::SHEEN,
+        sheen_size: Some(64),
+        quality: q,
+        ..Options::default()
+    };
+    for (f, env, _) in &envs {
+        eprintln!("{f}: sheen reference...");
+        let cells = Cells::new(env);
+        let refs: Vec<LevelReference> = sheen_opts(Quality::Default)
+            .sheen_plan()
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let idx = texel_subset(l.size, SUBSET, 100 + k as u64);
+                let n = l.size;
+                let vals = idx
+                    .iter()
+                    .map(|&i| {
+                        let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
+                        cells.sheen_at(d, l.roughness as f64).to_array()
+                    })
+                    .collect();
+                (idx, vals)
+            })
+            .collect();
+        for (q, name) in [
+            (Quality::Draft, "draft"),
+            (Quality::Default, "default"),
+            (Quality::High, "high"),
+        ] {
+            let opts = sheen_opts(q);
+            let mut times = Vec::new();
+            let mut last = None;
+            for _ in 0..runs {
+                let b = bake::bake(env, &opts).map_err(|e| e.to_string())?;
+                times.push(b.timings.sheen_ms);
+                last = b.sheen;
+            }
+            let (plan, chain, reports) = last.ok_or("no sheen chain")?;
+            let cells: Vec<String> = chain
+                .iter()
+                .zip(&refs)
+                .map(|(c, (idx, vals))| {
+                    let m = compare_texels(c, idx, vals);
+                    format!("{} / {}", pct(m.rel_rmse), pct(m.max_rel))
+                })
+                .collect();
+            let est = reports
+                .iter()
+                .map(|r| r.estimated_rel_rmse)
+                .fold(0.0, f64::max);
+            let _ = writeln!(
+                md,
+                "| {name} | {f} | {:.0} | {:?} | {} | {} |",
+                median(times),
+                plan.iter().map(|l| l.samples).collect::<Vec<_>>(),
+                cells.join(" | "),
+                pct(est)
+            );
+        }
+    }
+    let _ = writeln!(md);
+
     // Irradiance.
     let _ = writeln!(md, "## Irradiance (32 px)\n");
     let _ = writeln!(md, "| fixture | source level px | bright set exact | irradiance ms | rel RMSE % | max % | energy % |");
