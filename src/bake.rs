@@ -281,6 +281,11 @@ impl Options {
     }
 }
 
+/// The sheen chain's error target under the default preset (half of it under `high`):
+/// the 2 % floor the specular chain meets; each sheen level samples until its estimate is at
+/// most half of it ([`specular::TARGET_SAFETY`]).
+pub const SHEEN_TARGET: f64 = 0.02;
+
 /// Levels of a chain `size` wide: down to 8 px (or the face size if smaller).
 pub fn chain_levels(size: usize) -> usize {
     let smallest = 8.min(size);
@@ -438,7 +443,20 @@ fn filter_chain(
     Vec<specular::LevelReport>,
 ) {
     let method = opts.method();
-    let levels: Vec<(Cube, specular::LevelReport)> = match opts.max_error {
+    // The sheen chain's low-roughness levels (a thin ring) need more samples than the GGX
+    // counts give: without --max-error, each level doubles its samples from the preset's
+    // count until its own estimate meets the preset's sheen target.
+    let sheen_target = match opts.quality {
+        Quality::Default => Some((SHEEN_TARGET, 1)),
+        Quality::High => Some((SHEEN_TARGET / 2.0, 1)),
+        Quality::Draft | Quality::Reference => None,
+    };
+    let target = match (opts.max_error, lobe) {
+        (Some(t), _) => Some((t, 4)),
+        (None, Lobe::Charlie) => sheen_target,
+        (None, Lobe::Ggx) => None,
+    };
+    let levels: Vec<(Cube, specular::LevelReport)> = match target {
         _ if opts.quality == Quality::Reference => plan
             .iter()
             .map(|l| {
@@ -450,11 +468,11 @@ fn filter_chain(
             })
             .collect(),
         None => specular::prefilter(lobe, &plan, src, &method),
-        Some(target) => plan
+        Some((target, divide)) => plan
             .iter()
             .enumerate()
             .map(|(k, l)| {
-                let start = (l.samples / 4).max(16);
+                let start = (l.samples / divide).max(16);
                 specular::filter_level_to_target(
                     lobe,
                     l,
