@@ -57,6 +57,19 @@ struct Reference {
     mean: [f64; 3],
 }
 
+/// The reference values `f(d)` on the texel subset (seeded by `seed`) of a level `n` wide.
+fn level_reference(n: usize, seed: u64, f: impl Fn(glam::DVec3) -> glam::DVec3) -> LevelReference {
+    let idx = texel_subset(n, SUBSET, seed);
+    let vals = idx
+        .iter()
+        .map(|&i| {
+            let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
+            f(d).to_array()
+        })
+        .collect();
+    (idx, vals)
+}
+
 fn reference_for(env: &Environment) -> Reference {
     let cells = Cells::new(env);
     let plan = Options::default().specular_plan();
@@ -65,16 +78,9 @@ fn reference_for(env: &Environment) -> Reference {
         .enumerate()
         .map(|(k, l)| {
             (l.roughness >= 0.2 - 1e-6).then(|| {
-                let idx = texel_subset(l.size, SUBSET, k as u64);
-                let n = l.size;
-                let vals = idx
-                    .iter()
-                    .map(|&i| {
-                        let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
-                        cells.specular_at(d, l.roughness as f64).to_array()
-                    })
-                    .collect();
-                (idx, vals)
+                level_reference(l.size, k as u64, |d| {
+                    cells.specular_at(d, l.roughness as f64)
+                })
             })
         })
         .collect();
@@ -301,16 +307,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .iter()
             .enumerate()
             .map(|(k, l)| {
-                let idx = texel_subset(l.size, SUBSET, 100 + k as u64);
-                let n = l.size;
-                let vals = idx
-                    .iter()
-                    .map(|&i| {
-                        let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
-                        cells.sheen_at(d, l.roughness as f64).to_array()
-                    })
-                    .collect();
-                (idx, vals)
+                level_reference(l.size, 100 + k as u64, |d| {
+                    cells.sheen_at(d, l.roughness as f64)
+                })
             })
             .collect();
         for (q, name) in [
