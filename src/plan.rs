@@ -139,13 +139,14 @@ fn kernel(lobe: Lobe, r: f64) -> impl Fn(f64) -> f64 {
         Lobe::Ggx => (r * r).max(brdf::ALPHA_MIN),
         Lobe::Charlie => brdf::charlie_alpha(r),
     };
-    let (m, norm) = (
-        brdf::charlie_exponent(alpha) as f32,
-        brdf::specular_kernel_norm(alpha) as f32,
-    );
+    // Only GGX needs its normaliser computed; the Charlie kernel comes normalised.
+    let shape = match lobe {
+        Lobe::Ggx => brdf::specular_kernel_norm(alpha) as f32,
+        Lobe::Charlie => brdf::charlie_exponent(alpha) as f32,
+    };
     move |c: f64| match lobe {
-        Lobe::Ggx => (brdf::specular_kernel(c as f32, alpha as f32) / norm) as f64,
-        Lobe::Charlie => brdf::charlie_kernel(c as f32, m) as f64,
+        Lobe::Ggx => (brdf::specular_kernel(c as f32, alpha as f32) / shape) as f64,
+        Lobe::Charlie => brdf::charlie_kernel(c as f32, shape) as f64,
     }
 }
 

@@ -215,7 +215,9 @@ type Channels = [Span; 4];
 struct Reader<'a> {
     path: &'a Path,
     doc: Doc,
-    bin: Option<Vec<u8>>,
+    bin: Option<&'a [u8]>,
+    /// External buffers read so far (several images may share one `.bin`).
+    buffers: HashMap<usize, std::result::Result<Vec<u8>, String>>,
     decoded: HashMap<usize, Option<Channels>>,
     warnings: BTreeSet<String>,
 }
@@ -250,7 +252,8 @@ pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Scene> {
     let mut reader = Reader {
         path,
         doc,
-        bin: bin.map(<[u8]>::to_vec),
+        bin,
+        buffers: HashMap::new(),
         decoded: HashMap::new(),
         warnings: BTreeSet::new(),
     };
@@ -633,7 +636,7 @@ impl Reader<'_> {
 
     /// The encoded bytes of image `s`, or why they are not available (a missing external
     /// file is a warning, a malformed document an error).
-    fn image_bytes(&self, s: usize) -> Result<std::result::Result<Vec<u8>, String>> {
+    fn image_bytes(&mut self, s: usize) -> Result<std::result::Result<Vec<u8>, String>> {
         let img = self.doc.images.get(s).ok_or_else(|| {
             self.bad(format!(
                 "a texture uses image {s}, but the file has {} images",
@@ -656,34 +659,37 @@ impl Reader<'_> {
                 "image {s} uses bufferView {v}, which does not exist"
             ))
         })?;
-        let buffer = self.doc.buffers.get(view.buffer).ok_or_else(|| {
+        let (b, offset, length) = (view.buffer, view.byte_offset, view.byte_length);
+        let buffer = self.doc.buffers.get(b).ok_or_else(|| {
             self.bad(format!(
-                "bufferView {v} uses buffer {}, which does not exist",
-                view.buffer
+                "bufferView {v} uses buffer {b}, which does not exist"
             ))
         })?;
-        let data = match &buffer.uri {
-            Some(uri) => match self.uri_bytes(uri) {
-                Ok(d) => d,
-                Err(e) => return Ok(Err(e)),
-            },
-            None => match &self.bin {
-                Some(b) => b.clone(),
+        let data: &[u8] = match &buffer.uri {
+            Some(uri) => {
+                if !self.buffers.contains_key(&b) {
+                    let read = self.uri_bytes(&uri.clone());
+                    self.buffers.insert(b, read);
+                }
+                match &self.buffers[&b] {
+                    Ok(d) => d,
+                    Err(e) => return Ok(Err(e.clone())),
+                }
+            }
+            None => match self.bin {
+                Some(bin) => bin,
                 None => {
                     return Err(self.bad(format!(
-                        "buffer {} has no uri and the file has no GLB BIN chunk",
-                        view.buffer
+                        "buffer {b} has no uri and the file has no GLB BIN chunk"
                     )))
                 }
             },
         };
-        let end = view.byte_offset.checked_add(view.byte_length);
-        match end.and_then(|e| data.get(view.byte_offset..e)) {
+        let end = offset.checked_add(length);
+        match end.and_then(|e| data.get(offset..e)) {
             Some(d) => Ok(Ok(d.to_vec())),
             None => Err(self.bad(format!(
-                "bufferView {v} (bytes {}..+{}) runs past its buffer ({} bytes)",
-                view.byte_offset,
-                view.byte_length,
+                "bufferView {v} (bytes {offset}..+{length}) runs past its buffer ({} bytes)",
                 data.len()
             ))),
         }

@@ -12,6 +12,12 @@ use std::fmt::Write;
 
 const FIXTURES: [&str; 2] = ["sunrise.exr", "interior.exr"];
 const SCALES: [f64; 6] = [0.125, 0.25, 0.5, 1.0, 2.0, 4.0];
+/// The sample-count presets the report compares, with their names.
+const PRESETS: [(Quality, &str); 3] = [
+    (Quality::Draft, "draft"),
+    (Quality::Default, "default"),
+    (Quality::High, "high"),
+];
 /// Texels per level compared with the reference (all of a smaller level).
 const SUBSET: usize = 1024;
 
@@ -101,6 +107,15 @@ struct SpecRun {
 }
 
 impl SpecRun {
+    /// The largest of the levels' own error estimates.
+    fn worst_estimate(&self) -> f64 {
+        self.levels
+            .iter()
+            .flatten()
+            .map(|(_, _, e)| *e)
+            .fold(0.0, f64::max)
+    }
+
     fn worst(&self) -> f64 {
         self.levels
             .iter()
@@ -225,12 +240,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                         )
                     })
                     .collect();
-                let est = r
-                    .levels
-                    .iter()
-                    .flatten()
-                    .map(|(_, _, e)| *e)
-                    .fold(0.0, f64::max);
+                let est = r.worst_estimate();
                 let _ = writeln!(
                     md,
                     "| {f} | {scale} | {:.0} | {:?} | {} | {} | {} |",
@@ -257,23 +267,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let _ = writeln!(md, "`high` also resamples the source at twice the face size (512 px for a 1024-wide input), which lowers the resample floor that more samples alone cannot.\n");
     let _ = writeln!(md, "| preset | fixture | whole bake s (all products, in memory) | specular ms | samples per level | worst specular rel RMSE % (r >= 0.2) | worst est % |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    for (q, name) in [
-        (Quality::Draft, "draft"),
-        (Quality::Default, "default"),
-        (Quality::High, "high"),
-    ] {
+    for (q, name) in PRESETS {
         for (f, env, refs) in &envs {
             let opts = Options {
                 quality: q,
                 ..Options::default()
             };
             let r = spec_run(env, refs, &opts, runs)?;
-            let est = r
-                .levels
-                .iter()
-                .flatten()
-                .map(|(_, _, e)| *e)
-                .fold(0.0, f64::max);
+            let est = r.worst_estimate();
             let _ = writeln!(
                 md,
                 "| {name} | {f} | {:.2} | {:.0} | {:?} | {} | {} |",
@@ -312,11 +313,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 })
             })
             .collect();
-        for (q, name) in [
-            (Quality::Draft, "draft"),
-            (Quality::Default, "default"),
-            (Quality::High, "high"),
-        ] {
+        for (q, name) in PRESETS {
             let opts = sheen_opts(q);
             let mut times = Vec::new();
             let mut last = None;
