@@ -8,6 +8,7 @@ use crate::cube::{Cube, SeamlessChain};
 use crate::error::{Error, Result};
 use crate::input::{Environment, NonFinitePolicy};
 use crate::products::{irradiance, lut, sh9, skybox, specular};
+use crate::profile::Profile;
 use crate::sampling::Sequence;
 use crate::{GeometryTerm, OutputFormat, Precision, Products, Quality};
 use std::time::Instant;
@@ -20,8 +21,15 @@ pub struct Options {
     pub products: Products,
     /// Which files to write.
     pub format: OutputFormat,
-    /// KTX2 texel precision (EXR is always 32-bit float).
+    /// The engine the files are written for (orientation, roughness per level, containers,
+    /// names); see `iblbake::profile`.
+    pub profile: Profile,
+    /// Texel precision of KTX2/KTX1 files (EXR is always 32-bit float).
     pub precision: Precision,
+    /// Zstandard level of KTX2 supercompression (scheme 2), per level (`None`: none).
+    pub zstd: Option<i32>,
+    /// The `<name>` of the profile's file names (`None`: the profile's choice).
+    pub name: Option<String>,
     /// Face width of the skybox and of specular level 0.
     pub size: usize,
     /// Face width of the resample the filters read (`None`: `size` doubled until it matches
@@ -90,7 +98,10 @@ impl Default for Options {
         Options {
             products: Products::ALL,
             format: OutputFormat::Ktx2,
+            profile: Profile::Default,
             precision: Precision::Half,
+            zstd: None,
+            name: None,
             size: 256,
             source_size: None,
             specular_levels: 0,
@@ -198,7 +209,41 @@ impl Options {
                 return bad(format!("--max-error {e} is outside (0, 1)"));
             }
         }
-        Ok(())
+        self.precision.available()?;
+        if let Some(z) = self.zstd {
+            if !(1..=22).contains(&z) {
+                return bad(format!("--zstd {z} is outside 1..=22"));
+            }
+            if !cfg!(feature = "zstd") {
+                return Err(crate::encode::ktx2::zstd_missing());
+            }
+            if !self.format.ktx2() {
+                return bad("--zstd compresses KTX2 files, and this bake writes none".into());
+            }
+        }
+        if let Some(n) = &self.name {
+            if n.is_empty() || n.contains(['/', '\\']) || n.starts_with('.') {
+                return bad(format!("--name '{n}' is not a plain file-name prefix"));
+            }
+        }
+        self.profile.check(self)
+    }
+
+    /// These options with the profile `p` and its engine's own texel precision and zstd level.
+    pub fn with_profile(mut self, p: Profile) -> Options {
+        self.profile = p;
+        (self.precision, self.zstd) = p.default_encoding();
+        self
+    }
+
+    /// The products the bake computes: those asked for, plus SH9 for a Filament specular
+    /// chain (its `<name>_ibl.ktx` carries the SH).
+    pub fn products_to_bake(&self) -> Products {
+        if self.profile == Profile::Filament && self.products.contains(Products::SPECULAR) {
+            self.products | Products::SH9
+        } else {
+            self.products
+        }
     }
 
     /// The specular sampling method these options select.
@@ -233,7 +278,7 @@ impl Options {
         let levels = if self.specular_levels > 0 {
             self.specular_levels
         } else {
-            chain_levels(size)
+            chain_levels_to(size, self.profile.smallest_level())
         };
         self.chain_plan(
             size,
@@ -248,7 +293,8 @@ impl Options {
     /// is filtered too, since the Charlie lobe at sheen roughness 0 is not a mirror.
     pub fn sheen_plan(&self) -> Vec<specular::LevelPlan> {
         let size = self.sheen_size.unwrap_or(self.chain_size());
-        self.chain_plan(size, chain_levels(size), self.sheen_filtered, 0, None)
+        let levels = chain_levels_to(size, self.profile.smallest_level());
+        self.chain_plan(size, levels, self.sheen_filtered, 0, None)
     }
 
     fn chain_plan(
@@ -262,7 +308,7 @@ impl Options {
         (0..levels)
             .map(|k| {
                 let size = (size >> k).max(1);
-                let roughness = specular::linear_roughness(k, levels);
+                let roughness = self.profile.roughness(k, levels);
                 let outside = filtered.is_some_and(|[a, b]| k < a || k > b);
                 let samples = if k < first_filtered || outside {
                     0
@@ -288,7 +334,12 @@ pub const SHEEN_TARGET: f64 = 0.02;
 
 /// Levels of a chain `size` wide: down to 8 px (or the face size if smaller).
 pub fn chain_levels(size: usize) -> usize {
-    let smallest = 8.min(size);
+    chain_levels_to(size, 8)
+}
+
+/// Levels of a chain `size` wide down to `smallest` px (or the face size if smaller).
+pub fn chain_levels_to(size: usize, smallest: usize) -> usize {
+    let smallest = smallest.min(size).max(1);
     (size / smallest).ilog2() as usize + 1
 }
 
@@ -494,7 +545,7 @@ fn filter_chain(
 }
 
 fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
-    let p = opts.products;
+    let p = opts.products_to_bake();
     let mut timings = Timings::default();
     let needs_cube = p.contains(Products::SKYBOX)
         || p.contains(Products::SPECULAR)

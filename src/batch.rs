@@ -4,7 +4,7 @@
 
 use crate::bake::Options;
 use crate::error::{Error, Result};
-use crate::{Bake, GeometryTerm, OutputFormat, Precision, Products, Quality};
+use crate::{Bake, GeometryTerm, OutputFormat, Precision, Products, Profile, Quality};
 use std::path::{Path, PathBuf};
 
 /// Options a job (or the manifest's `defaults`) may set; unset ones keep the defaults.
@@ -15,8 +15,15 @@ pub struct JobOptions {
     pub products: Option<String>,
     /// `ktx2`, `exr` or `both`.
     pub format: Option<OutputFormat>,
-    /// `half`, `float` or `rgb9e5`.
+    /// `default`, `bevy` or `filament`: the engine the files are for (sets that engine's
+    /// precision and zstd level; `precision` and `zstd` beside or below it override them).
+    pub profile: Option<Profile>,
+    /// `half`, `float32`, `rgb9e5`, `b10g11r11` or `bc6h`.
     pub precision: Option<Precision>,
+    /// Zstandard level of KTX2 supercompression (0: none).
+    pub zstd: Option<i32>,
+    /// The `<name>` of the profile's file names.
+    pub name: Option<String>,
     /// Face size of the skybox and specular level 0.
     pub size: Option<usize>,
     /// `draft`, `default`, `high` or `reference`.
@@ -61,6 +68,15 @@ pub struct Manifest {
 }
 
 fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {
+    if let Some(p) = j.profile {
+        *o = o.clone().with_profile(p);
+    }
+    if let Some(z) = j.zstd {
+        o.zstd = (z != 0).then_some(z);
+    }
+    if j.name.is_some() {
+        o.name = j.name.clone();
+    }
     if let Some(p) = &j.products {
         o.products = Products::parse(p)?;
     }

@@ -132,6 +132,27 @@ impl Cube {
         self.data[(face * self.size + row) * self.size + col]
     }
 
+    /// The cube a GPU looks up with `s` to get what this one holds at `world(s)`: every texel
+    /// `s` takes the texel of this cube that `world(s)` falls in. Exact (a permutation of
+    /// texels) when `world` is a signed permutation of the axes, as engine profiles use.
+    pub fn reoriented(&self, world: impl Fn(Vec3) -> Vec3 + Sync) -> Cube {
+        let n = self.size;
+        Cube::from_fn(n, |f, c, r| {
+            self.data[dir_to_index(n, world(texel_dir(f, n, c, r)))]
+        })
+    }
+
+    /// Solid-angle-weighted sum over the sphere of what `f` makes of each texel (f64).
+    pub fn integrate(&self, f: impl Fn(Rgb) -> f64) -> f64 {
+        let n = self.size;
+        let omega = face_solid_angles(n);
+        self.data
+            .iter()
+            .enumerate()
+            .map(|(i, t)| omega[i % (n * n)] * f(*t))
+            .sum()
+    }
+
     /// Solid-angle-weighted mean radiance over the sphere (f64 sums).
     pub fn mean(&self) -> [f64; 3] {
         let n = self.size;

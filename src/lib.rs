@@ -35,6 +35,7 @@ pub mod output;
 #[cfg(feature = "scene")]
 pub mod plan;
 pub mod products;
+pub mod profile;
 pub mod reference;
 pub mod sampling;
 #[cfg(feature = "scene")]
@@ -47,6 +48,7 @@ pub use encode::Precision;
 pub use error::{Error, Result};
 pub use input::{Environment, NonFinitePolicy};
 pub use products::lut::GeometryTerm;
+pub use profile::Profile;
 
 use std::path::{Path, PathBuf};
 
@@ -142,6 +144,7 @@ impl std::ops::BitOr for Products {
 /// Sample-count presets of the specular filter.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Quality {
     /// A quarter of the default samples.
     Draft,
@@ -157,6 +160,7 @@ pub enum Quality {
 /// Which file formats to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum OutputFormat {
     /// KTX2 only.
     #[default]
@@ -255,6 +259,25 @@ impl Bake {
     /// Sets the sample-count preset.
     pub fn quality(mut self, quality: Quality) -> Self {
         self.options.quality = quality;
+        self
+    }
+
+    /// Writes the files an engine loads as they are (see [`Profile`]), with that engine's
+    /// texel precision and zstd level unless set after this call.
+    pub fn profile(mut self, profile: Profile) -> Self {
+        self.options = self.options.with_profile(profile);
+        self
+    }
+
+    /// Sets the texel precision of KTX files.
+    pub fn precision(mut self, precision: Precision) -> Self {
+        self.options.precision = precision;
+        self
+    }
+
+    /// Sets the zstd level of KTX2 supercompression (`None`: none).
+    pub fn zstd(mut self, level: Option<i32>) -> Self {
+        self.options.zstd = level;
         self
     }
 

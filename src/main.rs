@@ -1,9 +1,9 @@
 //! The `iblbake` command line: a thin layer over the library.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use iblbake::{
-    bake::Options, encode::Precision, output, GeometryTerm, NonFinitePolicy, OutputFormat,
-    Products, Quality,
+    bake::Options, encode::code::Language, encode::Precision, output, sampling::Sequence,
+    GeometryTerm, NonFinitePolicy, OutputFormat, Products, Profile, Quality,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -17,65 +17,6 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Geometry {
-    SmithGgxCorrelated,
-    SchlickGgx,
-}
-
-impl From<Geometry> for GeometryTerm {
-    fn from(g: Geometry) -> Self {
-        match g {
-            Geometry::SmithGgxCorrelated => GeometryTerm::SmithGgxCorrelated,
-            Geometry::SchlickGgx => GeometryTerm::SchlickGgx,
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Format {
-    Ktx2,
-    Exr,
-    Both,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum PrecisionArg {
-    Half,
-    Float32,
-    Rgb9e5,
-}
-
-impl From<PrecisionArg> for Precision {
-    fn from(p: PrecisionArg) -> Self {
-        match p {
-            PrecisionArg::Half => Precision::Half,
-            PrecisionArg::Float32 => Precision::Float,
-            PrecisionArg::Rgb9e5 => Precision::Rgb9e5,
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum EmitArg {
-    Rust,
-    C,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SequenceArg {
-    Hammersley,
-    Sobol,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum QualityArg {
-    Draft,
-    Default,
-    High,
-    Reference,
 }
 
 #[derive(Subcommand)]
@@ -98,9 +39,17 @@ enum Command {
         /// With --scene: the environment is also seen as the background (bake the skybox).
         #[arg(long, requires = "scene")]
         background: bool,
+        /// The engine the files are for: its orientation, roughness per level, containers,
+        /// names and (unless --precision/--zstd say otherwise) texel format.
+        #[arg(long, value_enum, default_value = "default")]
+        profile: Profile,
+        /// The <name> in the profile's file names (bevy: the input's stem; filament: the
+        /// output directory's name, as cmgen).
+        #[arg(long)]
+        name: Option<String>,
         /// File formats.
         #[arg(long, value_enum, default_value = "ktx2")]
-        format: Format,
+        format: OutputFormat,
         /// Face size of the skybox and specular level 0.
         #[arg(long, default_value_t = 256)]
         size: usize,
@@ -112,7 +61,7 @@ enum Command {
         levels: usize,
         /// Sample-count preset.
         #[arg(long, value_enum, default_value = "default")]
-        quality: QualityArg,
+        quality: Quality,
         /// Samples per specular level, comma-separated (level 0 ignored).
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
@@ -122,7 +71,7 @@ enum Command {
         max_error: Option<f64>,
         /// Point set of the specular samples.
         #[arg(long, value_enum, default_value = "hammersley")]
-        sequence: SequenceArg,
+        sequence: Sequence,
         /// Shift the point set differently for every texel.
         #[arg(long)]
         per_texel_rotation: bool,
@@ -146,10 +95,15 @@ enum Command {
         lut_samples: u32,
         /// Geometry term of the LUT.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
-        geometry: Geometry,
-        /// KTX2 texel precision (rgb9e5: cube products only; the LUT stays half).
-        #[arg(long, value_enum, default_value = "half")]
-        precision: PrecisionArg,
+        geometry: GeometryTerm,
+        /// KTX texel precision of the cubes (default: half, or the profile's; the LUT stays
+        /// half unless float32).
+        #[arg(long, value_enum)]
+        precision: Option<Precision>,
+        /// Zstandard supercompression of KTX2 files at this level, 1..=22 (0: none; default:
+        /// none, or the profile's).
+        #[arg(long)]
+        zstd: Option<i32>,
         /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
         #[arg(long)]
         replace_nonfinite: bool,
@@ -212,19 +166,20 @@ enum Command {
         samples: u32,
         /// Geometry term.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
-        geometry: Geometry,
+        geometry: GeometryTerm,
         /// KTX2 texel precision (half or float32).
         #[arg(long, value_enum, default_value = "half")]
-        precision: PrecisionArg,
+        precision: Precision,
         /// Write source code instead of an image: a Rust or C array with its size and
         /// conventions in comments.
         #[arg(long, value_enum)]
-        emit: Option<EmitArg>,
+        emit: Option<Language>,
     },
-    /// Describe a KTX2 or EXR file.
+    /// Describe KTX2, KTX1 or EXR files.
     Info {
-        /// The file.
-        file: PathBuf,
+        /// The files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
     },
 }
 
@@ -262,6 +217,8 @@ fn run(cmd: Command) -> Result<(), String> {
             products,
             scene,
             background,
+            profile,
+            name,
             format,
             size,
             source_size,
@@ -279,6 +236,7 @@ fn run(cmd: Command) -> Result<(), String> {
             lut_samples,
             geometry,
             precision,
+            zstd,
             replace_nonfinite,
             latlong,
             threads,
@@ -289,36 +247,31 @@ fn run(cmd: Command) -> Result<(), String> {
                     "--products and --scene both choose the products: pass one of them".into(),
                 );
             }
+            let base = Options::default().with_profile(profile);
             let opts = Options {
                 products: match &products {
                     Some(p) => Products::parse(p).map_err(|e| e.to_string())?,
                     None => Products::ALL,
                 },
-                format: match format {
-                    Format::Ktx2 => OutputFormat::Ktx2,
-                    Format::Exr => OutputFormat::Exr,
-                    Format::Both => OutputFormat::Both,
+                format,
+                precision: precision.unwrap_or(base.precision),
+                zstd: match zstd {
+                    Some(0) => None,
+                    Some(z) => Some(z),
+                    None => base.zstd,
                 },
-                precision: precision.into(),
+                name,
                 size,
                 source_size,
                 specular_levels: levels,
-                quality: match quality {
-                    QualityArg::Draft => Quality::Draft,
-                    QualityArg::Default => Quality::Default,
-                    QualityArg::High => Quality::High,
-                    QualityArg::Reference => Quality::Reference,
-                },
+                quality,
                 samples: samples.map(|s| {
                     let mut v = vec![0];
                     v.extend(s);
                     v
                 }),
                 filtered: !no_filtered,
-                sequence: match sequence {
-                    SequenceArg::Hammersley => iblbake::sampling::Sequence::Hammersley,
-                    SequenceArg::Sobol => iblbake::sampling::Sequence::Sobol,
-                },
+                sequence,
                 per_texel_rotation,
                 max_error,
                 lod_bias,
@@ -327,7 +280,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 irradiance_source_size: Options::default().irradiance_source_size,
                 lut_size,
                 lut_samples,
-                geometry: geometry.into(),
+                geometry,
                 nonfinite: if replace_nonfinite {
                     NonFinitePolicy::Replace
                 } else {
@@ -335,7 +288,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 },
                 latlong,
                 threads,
-                ..Options::default()
+                ..base
             };
             let opts = match &scene {
                 Some(path) => {
@@ -387,19 +340,16 @@ fn run(cmd: Command) -> Result<(), String> {
             precision,
             emit,
         } => {
-            let lut = iblbake::products::lut::bake(size, size, samples, geometry.into());
-            use iblbake::encode::code::{self, Language};
+            let lut = iblbake::products::lut::bake(size, size, samples, geometry);
             let bytes = if let Some(lang) = emit {
-                let lang = match lang {
-                    EmitArg::Rust => Language::Rust,
-                    EmitArg::C => Language::C,
-                };
-                code::lut(&lut, samples, geometry.into(), lang).into_bytes()
+                iblbake::encode::code::lut(&lut, samples, geometry, lang).into_bytes()
             } else if out.extension().is_some_and(|e| e == "exr") {
                 iblbake::encode::exr::encode_rg(size, size, &lut.data, &out)
                     .map_err(|e| e.to_string())?
             } else {
-                output::lut_ktx2(&lut, precision.into()).0
+                output::lut_ktx2(&lut, precision)
+                    .map_err(|e| e.to_string())?
+                    .0
             };
             let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
             let name = out
@@ -413,7 +363,7 @@ fn run(cmd: Command) -> Result<(), String> {
             println!(
                 "wrote {} ({size}x{size}, {samples} samples, {})",
                 out.display(),
-                GeometryTerm::from(geometry).name()
+                geometry.name()
             );
             Ok(())
         }
@@ -436,9 +386,24 @@ fn run(cmd: Command) -> Result<(), String> {
             Ok(())
         }
         Command::Batch { .. } => unreachable!("handled in main"),
-        Command::Info { file } => iblbake::info::describe(&file)
-            .map(|s| print!("{s}"))
-            .map_err(|e| e.to_string()),
+        Command::Info { files } => {
+            // Every file is described; the first failure is reported after the others.
+            let mut first_error = None;
+            for file in &files {
+                match iblbake::info::describe(file) {
+                    Ok(s) => print!("{s}"),
+                    Err(e) if files.len() == 1 => return Err(e.to_string()),
+                    Err(e) => {
+                        eprintln!("iblbake: {e}");
+                        first_error.get_or_insert_with(|| e.to_string());
+                    }
+                }
+            }
+            match first_error {
+                Some(e) => Err(format!("{e} (and every other file described above)")),
+                None => Ok(()),
+            }
+        }
     }
 }
 
@@ -555,6 +520,33 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
                 100.0 * l.estimated_rel_rmse
             );
         }
+    }
+    let p = &m.products;
+    let cubes = [
+        ("skybox", p.skybox.as_ref()),
+        ("specular", p.specular.as_ref().map(|s| &s.cube)),
+        ("sheen", p.sheen.as_ref().map(|s| &s.cube)),
+        ("irradiance", p.irradiance.as_ref()),
+    ];
+    for (name, cube) in cubes {
+        let Some(c) = cube.map(|c| c.clamped).filter(|c| c.values > 0) else {
+            continue;
+        };
+        eprintln!(
+            "warning: {name}: {} values above {} clamped by --precision {}, removing {:.3} % of the product's energy; --precision float32 keeps it",
+            c.values,
+            c.format_max[0],
+            m.options.precision.name(),
+            100.0 * c.energy_share
+        );
+    }
+    if m.options.profile != Profile::Default {
+        println!(
+            "profile {}: {}; {}",
+            m.options.profile.name(),
+            m.conventions.cube_orientation,
+            m.conventions.roughness_mapping
+        );
     }
     for f in &out.files {
         println!("wrote {}", f.display());

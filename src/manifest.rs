@@ -22,7 +22,11 @@ pub struct Manifest {
     pub options: Options,
     /// Each product made, with its files.
     pub products: ProductsInfo,
-    /// Values clamped to the storage range (half: 65504, RGB9E5: 65408) across all KTX2 files.
+    /// Extra files the engine profile wrote (Filament's `sh.txt`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub profile_files: Vec<FileInfo>,
+    /// Values clamped to the storage range (half: 65504, RGB9E5: 65408, B10G11R11: 65024 /
+    /// 64512) across all KTX files.
     pub overflow_clamped: u64,
     /// Wall time per step (the one part of the manifest that changes between runs).
     pub timings_ms: Timings,
@@ -57,8 +61,10 @@ pub struct Conventions {
     pub cube_faces: [&'static str; 6],
     /// Cube texel to direction.
     pub cube_texel_direction: &'static str,
-    /// Lookup profile (`default`: a GPU sampling with world direction `d` gets `L(d)`).
+    /// Engine profile (`default`: CONVENTIONS.md; see `iblbake::profile`).
     pub cube_profile: &'static str,
+    /// What a GPU lookup with direction `s` returns, under the profile.
+    pub cube_orientation: &'static str,
     /// Roughness parameterisation.
     pub roughness: &'static str,
     /// Roughness per specular level.
@@ -77,6 +83,18 @@ pub struct Conventions {
     pub lut_sheen_channel: &'static str,
 }
 
+impl Conventions {
+    /// The conventions of a bake for `profile`.
+    pub fn of(profile: crate::Profile) -> Self {
+        Conventions {
+            cube_profile: profile.name(),
+            cube_orientation: profile.orientation(),
+            roughness_mapping: profile.roughness_mapping(),
+            ..Conventions::default()
+        }
+    }
+}
+
 impl Default for Conventions {
     fn default() -> Self {
         Conventions {
@@ -85,6 +103,7 @@ impl Default for Conventions {
             cube_faces: ["+X", "-X", "+Y", "-Y", "+Z", "-Z"],
             cube_texel_direction: "sc = 2(col+0.5)/N-1, tc = 2(row+0.5)/N-1; +X (1,-tc,-sc) -X (-1,-tc,sc) +Y (sc,1,tc) -Y (sc,-1,-tc) +Z (sc,-tc,1) -Z (-sc,-tc,-1)",
             cube_profile: "default",
+            cube_orientation: crate::profile::default::ORIENTATION,
             roughness: "perceptual r in [0,1]; GGX alpha = r^2",
             roughness_mapping: "linear: r_k = k / (levels - 1)",
             specular_integral: "∫ L(l) D(h) max(n.l,0) dl / ∫ D(h) max(n.l,0) dl, n = v = d (split sum)",
@@ -177,6 +196,20 @@ pub struct CubeInfo {
     pub level_count: usize,
     /// Files holding it.
     pub files: Vec<FileInfo>,
+    /// What the texel format could not hold.
+    pub clamped: Clamped,
+}
+
+/// Values a texel format clamped, and the share of the product's energy that removed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Clamped {
+    /// Values (texel channels) clamped to the format's largest value.
+    pub values: u64,
+    /// Solid-angle-weighted energy removed over the energy of the levels written (RGB
+    /// summed, every level written counted once).
+    pub energy_share: f64,
+    /// The format's largest value per R, G, B.
+    pub format_max: [f32; 3],
 }
 
 /// The specular chain.

@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::input;
 use crate::manifest::*;
 use crate::products::lut::Lut;
+use crate::profile::{Container, CubeFile, Profile};
 use crate::{OutputFormat, Outputs};
 use std::path::{Path, PathBuf};
 
@@ -102,48 +103,115 @@ fn hash(bytes: &[u8]) -> String {
     blake3::hash(bytes).to_hex().to_string()
 }
 
-/// Encodes and stages one cube chain under `name`; returns its file records and clamp count.
+/// The share of `chain`'s energy above `max` per channel, over its whole energy (RGB summed,
+/// solid-angle weighted, every level counted once).
+pub fn clamped_energy_share(chain: &[Cube], max: [f32; 3]) -> f64 {
+    let (mut lost, mut total) = (0.0, 0.0);
+    for c in chain {
+        lost += c.integrate(|t| (0..3).map(|i| (t[i] - max[i]).max(0.0) as f64).sum());
+        total += c.integrate(|t| (0..3).map(|i| t[i].max(0.0) as f64).sum());
+    }
+    if total > 0.0 {
+        lost / total
+    } else {
+        0.0
+    }
+}
+
+/// Encodes and stages one cube chain of `product` where the profile puts it; returns its
+/// file records and what the format clamped.
 fn stage_cube(
     st: &mut Staging,
-    name: &str,
+    product: &str,
     chain: &[Cube],
     opts: &Options,
+    target: &CubeFile,
     // Lat-long views: (width, height, how many levels from level 0).
     latlong: Option<(usize, usize, usize)>,
-) -> Result<(Vec<FileInfo>, u64)> {
+) -> Result<(Vec<FileInfo>, Clamped)> {
     let (format, precision) = (opts.format, opts.precision);
+    let chain = if target.first_level_only {
+        &chain[..1]
+    } else {
+        chain
+    };
     let mut files = Vec::new();
-    let mut clamped = 0;
+    let mut clamped = Clamped {
+        format_max: precision.max_rgb(),
+        ..Clamped::default()
+    };
     let levels = chain.len();
     if format.ktx2() {
-        let data = encode::cube_levels_rgba(chain);
-        let (bytes, c) = encode::ktx2::encode(
-            &ImageData {
-                width: chain[0].size,
-                height: chain[0].size,
-                faces: 6,
-                channels: 4,
-                levels: &data,
-            },
-            precision,
-        );
-        clamped += c;
-        let file = format!("{name}.ktx2");
+        let profile = opts.profile;
+        let oriented: Vec<Cube>;
+        let written = if profile == Profile::Default {
+            chain
+        } else {
+            oriented = chain
+                .iter()
+                .map(|c| c.reoriented(|s| profile.world_dir(s)))
+                .collect();
+            &oriented
+        };
+        let data = encode::cube_levels_rgba(written);
+        let (bytes, c, container, fmt) = match target.container {
+            Container::Ktx2 => {
+                let (bytes, c) = encode::ktx2::encode(
+                    &ImageData {
+                        width: chain[0].size,
+                        height: chain[0].size,
+                        faces: 6,
+                        channels: 4,
+                        levels: &data,
+                    },
+                    precision,
+                    opts.zstd,
+                )?;
+                let mut fmt = encode::ktx2::format_name(Some(encode::ktx2::format(4, precision)));
+                if let Some(z) = opts.zstd {
+                    fmt.push_str(&format!(", zstd level {z}"));
+                }
+                (bytes, c, "ktx2", fmt)
+            }
+            Container::Ktx1 => {
+                let (bytes, c) = encode::ktx1::encode_cube(
+                    chain[0].size,
+                    &data,
+                    precision,
+                    &target
+                        .key_values
+                        .iter()
+                        .map(|(k, v)| (*k, v.as_str()))
+                        .collect::<Vec<_>>(),
+                )?;
+                let gl = encode::ktx1::gl_format(precision).expect("checked by the profile");
+                (
+                    bytes,
+                    c,
+                    "ktx1",
+                    format!("glInternalFormat {:#06x}, glType {:#06x}", gl[3], gl[0]),
+                )
+            }
+        };
+        clamped.values += c;
+        if c > 0 {
+            clamped.energy_share = clamped_energy_share(chain, clamped.format_max);
+        }
         files.push(FileInfo {
-            path: file.clone(),
-            container: "ktx2",
-            format: format!("{:?}", encode::ktx2::format(4, precision)),
+            path: target.name.clone(),
+            container,
+            format: fmt,
             levels: format!("0..{}", levels - 1),
             blake3: hash(&bytes),
         });
-        st.add(&file, &bytes)?;
+        st.add(&target.name, &bytes)?;
     }
     if format.exr() {
         for (k, level) in chain.iter().enumerate() {
             let file = if levels == 1 {
-                format!("{name}.exr")
+                format!("{product}.exr")
             } else {
-                format!("{name}_mip{k}.exr")
+                format!("{product}_mip{k}.exr")
             };
             let bytes = encode::exr::encode_cube_level(level, Path::new(&file))?;
             files.push(FileInfo {
@@ -155,7 +223,7 @@ fn stage_cube(
             });
             st.add(&file, &bytes)?;
             if let Some((w, h, _)) = latlong.filter(|l| k < l.2) {
-                let file = format!("{name}_mip{k}_latlong.exr");
+                let file = format!("{product}_mip{k}_latlong.exr");
                 let bytes = encode::exr::encode_latlong(level, w, h, Path::new(&file))?;
                 files.push(FileInfo {
                     path: file.clone(),
@@ -173,7 +241,7 @@ fn stage_cube(
 
 /// Encodes a LUT as KTX2 bytes: `R16G16`/`R32G32` float, or RGBA (A = 1) with the sheen
 /// channel in B.
-pub fn lut_ktx2(lut: &Lut, precision: Precision) -> (Vec<u8>, u64) {
+pub fn lut_ktx2(lut: &Lut, precision: Precision) -> Result<(Vec<u8>, u64)> {
     let (flat, channels): (Vec<f32>, usize) = match &lut.sheen {
         None => (lut.data.iter().flat_map(|t| [t[0], t[1]]).collect(), 2),
         Some(e) => (
@@ -193,7 +261,8 @@ pub fn lut_ktx2(lut: &Lut, precision: Precision) -> (Vec<u8>, u64) {
             channels,
             levels: &[flat],
         },
-        precision,
+        precision.for_two_channels(),
+        None,
     )
 }
 
@@ -206,14 +275,17 @@ fn stage_lut(
     let mut files = Vec::new();
     let mut clamped = 0;
     if format.ktx2() {
-        let (bytes, c) = lut_ktx2(lut, precision);
+        let (bytes, c) = lut_ktx2(lut, precision)?;
         clamped += c;
         files.push(FileInfo {
             path: "brdf_lut.ktx2".into(),
             container: "ktx2",
             format: format!(
                 "{:?}",
-                encode::ktx2::format(if lut.sheen.is_some() { 4 } else { 2 }, precision)
+                encode::ktx2::format(
+                    if lut.sheen.is_some() { 4 } else { 2 },
+                    precision.for_two_channels()
+                )
             ),
             levels: "0".into(),
             blake3: hash(&bytes),
@@ -331,21 +403,31 @@ pub fn write(
         (opts.latlong && opts.format.exr()).then_some((loaded.env.width, loaded.env.height));
     let mut products = ProductsInfo::default();
     let mut clamped = 0;
+    let name = opts.profile.base_name(opts, input_path, out_dir);
+    let sh = baked.sh9.as_ref();
+    let mut cube = |st: &mut Staging, product: &str, chain: &[Cube], latlong| -> Result<CubeInfo> {
+        let target = opts.profile.cube_file(product, &name, opts, sh);
+        let (files, c) = stage_cube(st, product, chain, opts, &target, latlong)?;
+        clamped += c.values;
+        Ok(CubeInfo {
+            face_size: chain[0].size,
+            level_count: if target.first_level_only {
+                1
+            } else {
+                chain.len()
+            },
+            files,
+            clamped: c,
+        })
+    };
 
     if let Some(chain) = &baked.skybox {
-        let (files, c) = stage_cube(
+        products.skybox = Some(cube(
             &mut st,
             "skybox",
             chain,
-            opts,
             views.map(|(w, h)| (w, h, 1)),
-        )?;
-        clamped += c;
-        products.skybox = Some(CubeInfo {
-            face_size: chain[0].size,
-            level_count: chain.len(),
-            files,
-        });
+        )?);
     }
     let method = |lobe: &str| {
         if opts.quality == crate::Quality::Reference {
@@ -373,24 +455,17 @@ pub fn write(
             baked.sheen.as_ref().map(|(p, c, r)| (p, c, r)),
         ),
     ];
-    for (name, lobe, chain) in chains {
+    for (product, lobe, chain) in chains {
         let Some((plan, chain, reports)) = chain else {
             continue;
         };
-        let (files, c) = stage_cube(
-            &mut st,
-            name,
-            chain,
-            opts,
-            views.map(|(w, h)| (w, h, usize::MAX)),
-        )?;
-        clamped += c;
         let info = SpecularInfo {
-            cube: CubeInfo {
-                face_size: chain[0].size,
-                level_count: chain.len(),
-                files,
-            },
+            cube: cube(
+                &mut st,
+                product,
+                chain,
+                views.map(|(w, h)| (w, h, usize::MAX)),
+            )?,
             levels: plan
                 .iter()
                 .enumerate()
@@ -417,15 +492,13 @@ pub fn write(
             Lobe::Charlie => products.sheen = Some(info),
         }
     }
-    if let Some(cube) = &baked.irradiance {
-        let chain = std::slice::from_ref(cube);
-        let (files, c) = stage_cube(&mut st, "irradiance", chain, opts, None)?;
-        clamped += c;
-        products.irradiance = Some(CubeInfo {
-            face_size: cube.size,
-            level_count: 1,
-            files,
-        });
+    if let Some(irr) = &baked.irradiance {
+        products.irradiance = Some(cube(
+            &mut st,
+            "irradiance",
+            std::slice::from_ref(irr),
+            None,
+        )?);
     }
     if let Some(sh) = &baked.sh9 {
         let code = encode::code::sh9_rust(sh).into_bytes();
@@ -469,10 +542,21 @@ pub fn write(
             max[c] = max[c].max(p[c]);
         }
     }
+    let mut profile_files = Vec::new();
+    for f in opts.profile.extra_files(baked.sh9.as_ref()) {
+        st.add(&f.name, &f.bytes)?;
+        profile_files.push(FileInfo {
+            path: f.name,
+            container: "text",
+            format: f.format.into(),
+            levels: "-".into(),
+            blake3: hash(&f.bytes),
+        });
+    }
     let manifest = Manifest {
         tool: Tool::default(),
         cache_key,
-        conventions: Conventions::default(),
+        conventions: Conventions::of(opts.profile),
         input: Some(InputInfo {
             path: input_path.display().to_string(),
             width: env.width,
@@ -491,6 +575,7 @@ pub fn write(
         }),
         options: opts.clone(),
         products,
+        profile_files,
         overflow_clamped: clamped,
         timings_ms: baked.timings.clone(),
     };

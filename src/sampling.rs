@@ -14,6 +14,7 @@ pub fn hammersley(i: u32, n: u32) -> (f64, f64) {
 /// A two-dimensional low-discrepancy point set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Sequence {
     /// Hammersley: `((i + 0.5) / n, radical_inverse_2(i))`.
     #[default]

@@ -100,9 +100,82 @@ pub fn evaluate(coeffs: &[[f64; 3]; 9], d: DVec3) -> [f64; 3] {
     out
 }
 
+/// Normalisation constant of each basis function: `Y_i = K[i] * m_i` with the monomials
+/// `m = (1, y, z, x, xy, yz, 3z^2 - 1, xz, x^2 - y^2)`.
+pub const K: [f64; 9] = [C0, C1, C1, C1, C2, C2, C3, C2, C4];
+
+/// The coefficients of `s -> f(world(s))` where `coeffs` are those of `f`: the same
+/// function seen in another frame. `world` must be linear and orthogonal (a rotation or a
+/// reflection), so the result is exact: a least-squares fit at 54 directions of a function
+/// that lies in the span of the nine basis functions.
+pub fn reoriented(coeffs: &[[f64; 3]; 9], world: impl Fn(DVec3) -> DVec3) -> [[f64; 3]; 9] {
+    let mut ata = [[0.0f64; 9]; 9];
+    let mut atb = [[0.0f64; 3]; 9];
+    for face in 0..6 {
+        for i in 0..9 {
+            let d = crate::cube::texel_dir(face, 3, i % 3, i / 3)
+                .as_dvec3()
+                .normalize();
+            let y = basis(d);
+            let v = evaluate(coeffs, world(d));
+            for a in 0..9 {
+                for b in 0..9 {
+                    ata[a][b] += y[a] * y[b];
+                }
+                for c in 0..3 {
+                    atb[a][c] += y[a] * v[c];
+                }
+            }
+        }
+    }
+    // Gaussian elimination with partial pivoting (the system is well conditioned).
+    for col in 0..9 {
+        let p = (col..9)
+            .max_by(|&a, &b| ata[a][col].abs().total_cmp(&ata[b][col].abs()))
+            .unwrap_or(col);
+        ata.swap(col, p);
+        atb.swap(col, p);
+        for row in 0..9 {
+            if row != col {
+                let f = ata[row][col] / ata[col][col];
+                for k in 0..9 {
+                    ata[row][k] -= f * ata[col][k];
+                }
+                for c in 0..3 {
+                    atb[row][c] -= f * atb[col][c];
+                }
+            }
+        }
+    }
+    let mut out = [[0.0; 3]; 9];
+    for i in 0..9 {
+        for c in 0..3 {
+            out[i][c] = atb[i][c] / ata[i][i];
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reoriented_coefficients_evaluate_to_the_function_in_the_other_frame() {
+        let mut c = [[0.0; 3]; 9];
+        for (i, v) in c.iter_mut().enumerate() {
+            *v = [0.3 + i as f64, -0.2 * i as f64, (i * i) as f64 * 0.1];
+        }
+        let world = |d: DVec3| DVec3::new(d.z, d.y, -d.x);
+        let r = reoriented(&c, world);
+        for d in [DVec3::new(0.3, 0.5, -0.8), DVec3::new(-0.9, 0.1, 0.2)] {
+            let d = d.normalize();
+            let (a, b) = (evaluate(&r, d), evaluate(&c, world(d)));
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 1e-9, "{a:?} vs {b:?}");
+            }
+        }
+    }
 
     #[test]
     fn cell_integrals_match_fine_midpoint_quadrature() {

@@ -41,8 +41,8 @@ fn check_cube_ktx2(path: &std::path::Path, chain: &[iblbake::cube::Cube], precis
     let h = r.header();
     let want = match precision {
         Precision::Half => ktx2::Format::R16G16B16A16_SFLOAT,
-        Precision::Float => ktx2::Format::R32G32B32A32_SFLOAT,
-        Precision::Rgb9e5 => unreachable!("checked by its own test"),
+        Precision::Float32 => ktx2::Format::R32G32B32A32_SFLOAT,
+        _ => unreachable!("packed formats are checked by their own tests"),
     };
     assert_eq!(h.format, Some(want));
     assert_eq!(h.face_count, 6);
@@ -71,7 +71,7 @@ fn check_cube_ktx2(path: &std::path::Path, chain: &[iblbake::cube::Cube], precis
             for c in 0..4 {
                 let got = match precision {
                     Precision::Half => half_at(level.data, 4 * i + c),
-                    Precision::Float | Precision::Rgb9e5 => f32_at(level.data, 4 * i + c),
+                    _ => f32_at(level.data, 4 * i + c),
                 };
                 let want = if c == 3 { 1.0 } else { t[c] };
                 let tol = if precision == Precision::Half {
@@ -111,12 +111,12 @@ fn half_ktx2_cubemaps_read_back_with_their_layout_and_values() {
 
 #[test]
 fn float_ktx2_cubemaps_round_trip_exactly() {
-    let opts = small(OutputFormat::Ktx2, Precision::Float);
+    let opts = small(OutputFormat::Ktx2, Precision::Float32);
     let (dir, baked) = bake_fixture(&opts);
     check_cube_ktx2(
         &dir.path().join("specular.ktx2"),
         &baked.specular.as_ref().unwrap().1,
-        Precision::Float,
+        Precision::Float32,
     );
 }
 

@@ -7,6 +7,7 @@ use std::fmt::Write;
 
 /// A language to emit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Language {
     /// A Rust `pub static` array.
     Rust,

@@ -1,29 +1,57 @@
 //! KTX2 writing (the `ktx2` crate reads; its `Header`, `LevelIndex`, `Format` and DFD builder
-//! are used here to write). Uncompressed, no supercompression; levels stored smallest first,
-//! each aligned to the texel size; `KTXorientation = rd` and `KTXwriter` set.
+//! are used here to write). Levels stored smallest first; without supercompression each is
+//! aligned to the texel block size, with Zstandard (scheme 2, `zstd` feature) each level is
+//! one zstd frame and the level index gives both lengths. `KTXorientation = rd` and
+//! `KTXwriter` set.
 
-use super::{half::extend_half, packed::extend_rgb9e5, ImageData, Precision};
-use ktx2::{Format, Header, Index, LevelIndex};
+use super::{encode_level, ImageData, Precision};
+use crate::error::{Error, Result};
+use ktx2::{Format, Header, Index, LevelIndex, SupercompressionScheme};
 
 /// The VkFormat of `channels` (2 or 4) float channels at `precision`.
 pub fn format(channels: usize, precision: Precision) -> Format {
-    match (channels, precision) {
-        (2, Precision::Float) => Format::R32G32_SFLOAT,
-        (2, _) => Format::R16G16_SFLOAT,
-        (_, Precision::Half) => Format::R16G16B16A16_SFLOAT,
-        (_, Precision::Float) => Format::R32G32B32A32_SFLOAT,
-        (_, Precision::Rgb9e5) => Format::E5B9G9R9_UFLOAT_PACK32,
+    match (channels, precision.for_two_channels(), precision) {
+        (2, Precision::Float32, _) => Format::R32G32_SFLOAT,
+        (2, _, _) => Format::R16G16_SFLOAT,
+        (_, _, Precision::Half) => Format::R16G16B16A16_SFLOAT,
+        (_, _, Precision::Float32) => Format::R32G32B32A32_SFLOAT,
+        (_, _, Precision::Rgb9e5) => Format::E5B9G9R9_UFLOAT_PACK32,
+        (_, _, Precision::B10g11r11) => Format::B10G11R11_UFLOAT_PACK32,
+        (_, _, Precision::Bc6h) => Format::BC6H_UFLOAT_BLOCK,
     }
 }
 
-/// Bytes per texel of [`format`]`(channels, precision)`.
-pub fn texel_bytes(channels: usize, precision: Precision) -> usize {
-    match (channels, precision) {
-        (2, Precision::Float) => 8,
-        (2, _) => 4,
-        (_, Precision::Half) => 8,
-        (_, Precision::Float) => 16,
-        (_, Precision::Rgb9e5) => 4,
+/// The precision a VkFormat this crate writes was written at, and its channel count.
+pub fn precision_of(format: Format) -> Option<(Precision, usize)> {
+    Some(match format {
+        Format::R16G16B16A16_SFLOAT => (Precision::Half, 4),
+        Format::R16G16_SFLOAT => (Precision::Half, 2),
+        Format::R32G32B32A32_SFLOAT => (Precision::Float32, 4),
+        Format::R32G32_SFLOAT => (Precision::Float32, 2),
+        Format::E5B9G9R9_UFLOAT_PACK32 => (Precision::Rgb9e5, 4),
+        Format::B10G11R11_UFLOAT_PACK32 => (Precision::B10g11r11, 4),
+        Format::BC6H_UFLOAT_BLOCK => (Precision::Bc6h, 4),
+        _ => return None,
+    })
+}
+
+/// The name of a VkFormat, as Vulkan spells it without the `VK_FORMAT_` prefix.
+pub fn format_name(format: Option<Format>) -> String {
+    match format {
+        Some(f) => format!("{f:?}"),
+        None => "UNDEFINED".into(),
+    }
+}
+
+/// Bytes of one texel block of [`format`]`(channels, precision)` (16 for a 4x4 BC6H block).
+pub fn block_bytes(channels: usize, precision: Precision) -> usize {
+    match (channels, precision.for_two_channels(), precision) {
+        (2, Precision::Float32, _) => 8,
+        (2, _, _) => 4,
+        (_, _, Precision::Half) => 8,
+        (_, _, Precision::Float32) => 16,
+        (_, _, Precision::Rgb9e5 | Precision::B10g11r11) => 4,
+        (_, _, Precision::Bc6h) => 16,
     }
 }
 
@@ -50,12 +78,53 @@ fn pad_to(out: &mut Vec<u8>, align: usize) {
     }
 }
 
-/// Encodes `image` (channels 2 or 4) as a KTX2 file; returns the bytes and how many values
-/// were clamped to the half range.
-pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
+/// Compresses one level as a zstd frame at `level`.
+fn zstd_frame(bytes: &[u8], level: i32) -> Result<Vec<u8>> {
+    #[cfg(feature = "zstd")]
+    {
+        zstd::bulk::compress(bytes, level).map_err(|e| Error::Option(format!("zstd: {e}")))
+    }
+    #[cfg(not(feature = "zstd"))]
+    {
+        let _ = (bytes, level);
+        Err(zstd_missing())
+    }
+}
+
+/// The error of a build without the `zstd` feature.
+pub fn zstd_missing() -> Error {
+    Error::Option("--zstd needs iblbake built with the `zstd` feature".into())
+}
+
+/// Decompresses one zstd frame of `expected` bytes.
+pub fn zstd_inflate(bytes: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
+    #[cfg(feature = "zstd")]
+    {
+        zstd::bulk::decompress(bytes, expected).map_err(|e| e.to_string())
+    }
+    #[cfg(not(feature = "zstd"))]
+    {
+        let _ = (bytes, expected);
+        Err("this build has no zstd (the `zstd` feature)".into())
+    }
+}
+
+/// Encodes `image` (channels 2 or 4) as a KTX2 file, each level zstd-compressed at `zstd`
+/// when given; returns the bytes and how many values were clamped to the format's range.
+pub fn encode(
+    image: &ImageData,
+    precision: Precision,
+    zstd: Option<i32>,
+) -> Result<(Vec<u8>, u64)> {
+    precision.available()?;
+    let precision = if image.channels == 2 {
+        precision.for_two_channels()
+    } else {
+        precision
+    };
     let fmt = format(image.channels, precision);
-    let (basic, type_size) =
-        ktx2::dfd::Basic::from_format(fmt).expect("float RGBA/RG formats have a DFD");
+    let (basic, type_size) = ktx2::dfd::Basic::from_format(fmt)
+        .map_err(|e| Error::Option(format!("no KTX2 descriptor for {fmt:?}: {e:?}")))?;
     let dfd_block = ktx2::dfd::Block::Basic(basic).to_vec();
     let mut dfd = ((dfd_block.len() + 4) as u32).to_le_bytes().to_vec();
     dfd.extend_from_slice(&dfd_block);
@@ -71,18 +140,16 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
     let levels = image.levels.len();
     let dfd_offset = Header::LENGTH + levels * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
-    let align = texel_bytes(image.channels, precision).max(4);
-    let packed = precision == Precision::Rgb9e5 && image.channels == 4;
+    // Supercompressed levels need no alignment (the spec's mipPadding is then 0 bytes).
+    let align = if zstd.is_some() {
+        1
+    } else {
+        block_bytes(image.channels, precision).max(4)
+    };
 
     // Level payloads, smallest level first in the file.
     let mut body = Vec::new();
-    let data_start = {
-        let mut s = kvd_offset + kvd.len();
-        while s % align != 0 {
-            s += 1;
-        }
-        s
-    };
+    let data_start = (kvd_offset + kvd.len()).div_ceil(align) * align;
     let mut index = vec![
         LevelIndex {
             byte_offset: 0,
@@ -95,21 +162,23 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
     for k in (0..levels).rev() {
         pad_to(&mut body, align);
         let start = body.len();
-        let values = &image.levels[k];
-        if packed {
-            clamped += extend_rgb9e5(&mut body, values);
-        } else if precision == Precision::Float {
-            for v in values {
-                body.extend_from_slice(&v.to_le_bytes());
-            }
-        } else {
-            clamped += extend_half(&mut body, values);
+        let (w, h) = image.level_size(k);
+        let (raw, c) = encode_level(
+            precision,
+            image.channels,
+            (w, h, image.faces),
+            &image.levels[k],
+        )?;
+        clamped += c;
+        let raw_len = raw.len() as u64;
+        match zstd {
+            Some(level) => body.extend(zstd_frame(&raw, level)?),
+            None => body.extend(raw),
         }
-        let len = (body.len() - start) as u64;
         index[k] = LevelIndex {
             byte_offset: (data_start + start) as u64,
-            byte_length: len,
-            uncompressed_byte_length: len,
+            byte_length: (body.len() - start) as u64,
+            uncompressed_byte_length: raw_len,
         };
     }
 
@@ -122,7 +191,7 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
         layer_count: 0,
         face_count: image.faces as u32,
         level_count: levels as u32,
-        supercompression_scheme: None,
+        supercompression_scheme: zstd.map(|_| SupercompressionScheme::Zstandard),
         index: Index {
             dfd_byte_offset: dfd_offset as u32,
             dfd_byte_length: dfd.len() as u32,
@@ -141,5 +210,34 @@ pub fn encode(image: &ImageData, precision: Precision) -> (Vec<u8>, u64) {
     pad_to(&mut out, align);
     debug_assert_eq!(out.len(), data_start);
     out.extend_from_slice(&body);
-    (out, clamped)
+    Ok((out, clamped))
+}
+
+/// The texels of every level of a KTX2 file this crate wrote (inflated if supercompressed),
+/// finest first, as floats; with the precision and channel count they were stored at.
+pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f32>>), String> {
+    let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
+    let h = r.header();
+    let (precision, channels) = h
+        .format
+        .and_then(precision_of)
+        .ok_or_else(|| format!("unsupported KTX2 format {}", format_name(h.format)))?;
+    let faces = h.face_count.max(1) as usize;
+    let mut out = Vec::new();
+    for (k, level) in r.levels().enumerate() {
+        let raw = match h.supercompression_scheme {
+            None => level.data.to_vec(),
+            Some(SupercompressionScheme::Zstandard) => {
+                zstd_inflate(level.data, level.uncompressed_byte_length as usize)?
+            }
+            Some(s) => return Err(format!("unsupported supercompression {s:?}")),
+        };
+        let size = (
+            (h.pixel_width as usize >> k).max(1),
+            (h.pixel_height.max(1) as usize >> k).max(1),
+            faces,
+        );
+        out.push(super::decode_level(precision, channels, size, &raw).map_err(|e| e.to_string())?);
+    }
+    Ok((precision, channels, out))
 }

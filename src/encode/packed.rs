@@ -1,6 +1,10 @@
+//! Packed 32-bit HDR texels, each rounded to the nearest representable value:
 //! RGB9E5 (`E5B9G9R9_UFLOAT_PACK32`): three 9-bit mantissas sharing a 5-bit exponent, the
-//! packing of EXT_texture_shared_exponent. Never produces NaN/Inf: out-of-range values clamp
-//! to the largest representable 65408 (counted) and negatives and NaN to 0.
+//! packing of EXT_texture_shared_exponent; and B10G11R11 (`B10G11R11_UFLOAT_PACK32`,
+//! GL's R11F_G11F_B10F): unsigned 11-bit floats for R and G (5-bit exponent, 6-bit
+//! mantissa) and a 10-bit one for B (5-bit mantissa), R in the low bits. Neither ever
+//! produces NaN/Inf: out-of-range values clamp to the largest representable (counted) and
+//! negatives and NaN to 0.
 
 const MANTISSA_BITS: i32 = 9;
 const BIAS: i32 = 15;
@@ -51,15 +55,70 @@ pub fn unpack_rgb9e5(w: u32) -> [f32; 3] {
     [w & 511, (w >> 9) & 511, (w >> 18) & 511].map(|m| (m as f64 * scale) as f32)
 }
 
-/// Appends RGBA floats (alpha ignored) as little-endian RGB9E5 words; returns the clamp count.
-pub fn extend_rgb9e5(out: &mut Vec<u8>, rgba: &[f32]) -> u64 {
-    let mut clamped = 0;
-    for t in rgba.chunks_exact(4) {
-        let (w, c) = pack_rgb9e5([t[0], t[1], t[2]]);
-        clamped += c as u64;
-        out.extend_from_slice(&w.to_le_bytes());
+/// Largest value of an unsigned 11-bit float (R and G of B10G11R11): `(2 - 2^-6) * 2^15`.
+pub const UF11_MAX: f32 = 65024.0;
+/// Largest value of an unsigned 10-bit float (B of B10G11R11): `(2 - 2^-5) * 2^15`.
+pub const UF10_MAX: f32 = 64512.0;
+
+/// Rounds `v` to the nearest unsigned float with a 5-bit exponent (bias 15) and `mbits`
+/// mantissa bits (ties to even); returns the code and whether `v` was out of range.
+fn pack_small_float(v: f32, mbits: u32) -> (u32, bool) {
+    let max = (2.0 - 2f64.powi(-(mbits as i32))) * 32768.0;
+    if v.is_nan() {
+        return (0, true);
     }
-    clamped
+    if v <= 0.0 {
+        return (0, v < 0.0);
+    }
+    let x = v as f64;
+    let max_code = (30 << mbits) | ((1 << mbits) - 1);
+    if x > max {
+        return (max_code, true);
+    }
+    // Below 2^-14 the format is denormal: steps of 2^(-14 - mbits). Above, the step of
+    // exponent e is 2^(e - mbits), and a mantissa that rounds up to 2^(mbits+1) carries into
+    // the exponent through the sum below.
+    let e = if x < 2f64.powi(-14) {
+        -14
+    } else {
+        ((v.to_bits() >> 23) & 0xff) as i32 - 127
+    };
+    let m = (x / 2f64.powi(e - mbits as i32)).round_ties_even() as u32;
+    let code = if e == -14 && m < (1 << mbits) {
+        m
+    } else {
+        (((e + 15) as u32) << mbits) + m - (1 << mbits)
+    };
+    (code.min(max_code), false)
+}
+
+fn unpack_small_float(code: u32, mbits: u32) -> f32 {
+    let e = (code >> mbits) as i32;
+    let m = (code & ((1 << mbits) - 1)) as f64;
+    let scale = 2f64.powi(-(mbits as i32));
+    (if e == 0 {
+        m * scale * 2f64.powi(-14)
+    } else {
+        (1.0 + m * scale) * 2f64.powi(e - 15)
+    }) as f32
+}
+
+/// Packs linear RGB as B10G11R11 (R in bits 0..11, G in 11..22, B in 22..32); returns the
+/// word and whether any channel was clamped.
+pub fn pack_b10g11r11(rgb: [f32; 3]) -> (u32, bool) {
+    let (r, cr) = pack_small_float(rgb[0], 6);
+    let (g, cg) = pack_small_float(rgb[1], 6);
+    let (b, cb) = pack_small_float(rgb[2], 5);
+    (r | (g << 11) | (b << 22), cr || cg || cb)
+}
+
+/// Unpacks a B10G11R11 word.
+pub fn unpack_b10g11r11(w: u32) -> [f32; 3] {
+    [
+        unpack_small_float(w & 0x7ff, 6),
+        unpack_small_float((w >> 11) & 0x7ff, 6),
+        unpack_small_float(w >> 22, 5),
+    ]
 }
 
 #[cfg(test)]
@@ -71,5 +130,44 @@ mod tests {
         for v in [[0.0, 0.0, 0.0], [1.0, 0.5, 0.25], [65408.0, 0.0, 1024.0]] {
             assert_eq!(unpack_rgb9e5(pack_rgb9e5(v).0), v);
         }
+    }
+
+    #[test]
+    fn b10g11r11_represents_simple_values_exactly_and_clamps_above_its_range() {
+        for v in [[0.0, 0.0, 0.0], [1.0, 0.5, 0.25], [65024.0, 3.0, 64512.0]] {
+            assert_eq!(unpack_b10g11r11(pack_b10g11r11(v).0), v);
+        }
+        let (w, clamped) = pack_b10g11r11([1e6, 1.0, 1e6]);
+        assert!(clamped);
+        assert_eq!(unpack_b10g11r11(w), [65024.0, 1.0, 64512.0]);
+        // The smallest denormal of the 11-bit float is 2^-20.
+        assert_eq!(
+            unpack_b10g11r11(pack_b10g11r11([2f32.powi(-20), 0.0, 0.0]).0)[0],
+            2f32.powi(-20)
+        );
+    }
+
+    #[test]
+    fn b10g11r11_rounds_to_nearest_with_ties_to_even() {
+        // 11-bit floats between 1 and 2 step by 1/64; 1 + 1/128 is a tie, 1 + 1.01/128 is not.
+        assert_eq!(
+            unpack_b10g11r11(pack_b10g11r11([1.0 + 1.0 / 128.0, 0.0, 0.0]).0)[0],
+            1.0
+        );
+        assert_eq!(
+            unpack_b10g11r11(pack_b10g11r11([1.0 + 1.01 / 128.0, 0.0, 0.0]).0)[0],
+            1.0 + 1.0 / 64.0
+        );
+        // A mantissa rounding up carries into the exponent: just below 2 becomes 2.
+        assert_eq!(
+            unpack_b10g11r11(pack_b10g11r11([1.999, 0.0, 0.0]).0)[0],
+            2.0
+        );
+        // The denormal / normal boundary carries too.
+        let just_below = 2f32.powi(-14) * (1.0 - 1.0 / 256.0);
+        assert_eq!(
+            unpack_b10g11r11(pack_b10g11r11([just_below, 0.0, 0.0]).0)[0],
+            2f32.powi(-14)
+        );
     }
 }

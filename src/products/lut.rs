@@ -11,6 +11,7 @@ use rayon::prelude::*;
 /// Which geometry term the LUT integrates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum GeometryTerm {
     /// Height-correlated Smith GGX (Heitz 2014), as glTF and Filament use.
     #[default]

@@ -1,0 +1,71 @@
+//! BC6H_UFLOAT blocks through Intel's ISPC texture compressor (`intel_tex_2`, prebuilt
+//! kernels), and their decoding through `bcdec_rs`. Faces narrower than a block are padded
+//! by repeating their last row and column, as GPUs expect of 1- and 2-px levels.
+
+use super::half::to_half;
+
+/// Appends the BC6H blocks of one `w x h` face of `channels` floats (RGB read, alpha
+/// ignored); returns how many values were clamped to `[0, 65504]`.
+pub fn extend_blocks(
+    out: &mut Vec<u8>,
+    values: &[f32],
+    channels: usize,
+    w: usize,
+    h: usize,
+) -> u64 {
+    let (bw, bh) = (w.div_ceil(4) * 4, h.div_ceil(4) * 4);
+    let mut clamped = 0;
+    let mut rgba = Vec::with_capacity(bw * bh * 8);
+    for y in 0..bh {
+        for x in 0..bw {
+            let t = &values[(y.min(h - 1) * w + x.min(w - 1)) * channels..];
+            for c in 0..3 {
+                let v = t[c];
+                let (hv, c) = to_half(v.max(0.0));
+                clamped += (c || v < 0.0) as u64;
+                rgba.extend_from_slice(&hv.to_le_bytes());
+            }
+            rgba.extend_from_slice(&::half::f16::ONE.to_le_bytes());
+        }
+    }
+    let surface = intel_tex_2::RgbaSurface {
+        data: &rgba,
+        width: bw as u32,
+        height: bh as u32,
+        stride: (bw * 8) as u32,
+    };
+    out.extend(intel_tex_2::bc6h::compress_blocks(
+        &intel_tex_2::bc6h::basic_settings(),
+        &surface,
+    ));
+    clamped
+}
+
+/// Decodes the BC6H_UFLOAT blocks of `faces` faces of `w x h` texels to RGBA floats (alpha 1).
+pub fn decode_blocks(bytes: &[u8], w: usize, h: usize, faces: usize) -> Vec<f32> {
+    let (bx, by) = (w.div_ceil(4), h.div_ceil(4));
+    let mut out = vec![1.0f32; faces * w * h * 4];
+    let mut block = [0.0f32; 48];
+    for f in 0..faces {
+        for j in 0..by {
+            for i in 0..bx {
+                let k = (f * by + j) * bx + i;
+                let Some(src) = bytes.get(k * 16..k * 16 + 16) else {
+                    return out;
+                };
+                bcdec_rs::bc6h_float(src, &mut block, 12, false);
+                for y in 0..4 {
+                    for x in 0..4 {
+                        let (px, py) = (i * 4 + x, j * 4 + y);
+                        if px < w && py < h {
+                            let o = ((f * h + py) * w + px) * 4;
+                            out[o..o + 3]
+                                .copy_from_slice(&block[y * 12 + x * 3..y * 12 + x * 3 + 3]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
