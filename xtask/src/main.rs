@@ -7,6 +7,7 @@ use std::time::Instant;
 
 mod accuracy;
 mod bench;
+mod engines;
 mod golden;
 mod oiio;
 mod test;
@@ -26,8 +27,9 @@ fn main() {
         Some("accuracy") => accuracy::run(&args[1..]),
         Some("oiio") => oiio::run(&args[1..]),
         Some("golden") => golden::run(&args[1..]),
+        Some("engines") => engines::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | engines | golden>"
                 .to_string(),
         ),
     };

@@ -1,6 +1,7 @@
 //! `cargo xtask test`: the whole test suite, as CI runs it: formatting, clippy with warnings
 //! denied, every test of the workspace in release (the brute-force references are heavy),
-//! then the OpenImageIO comparison (`cargo xtask oiio`).
+//! then the OpenImageIO comparison (`cargo xtask oiio`) and the engines' own loaders
+//! (`cargo xtask engines`).
 
 use crate::root;
 use std::process::Command;
@@ -39,5 +40,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
     // The outputs measured by OpenImageIO (installs it under target/ on first use).
     println!("==> cargo xtask oiio");
     crate::oiio::run(&[])?;
+    // The engines' own loaders on profile bakes (builds bevy_image, installs npm filament).
+    println!("==> cargo xtask engines");
+    crate::engines::run(&[])?;
     Ok(())
 }
