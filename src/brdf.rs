@@ -149,6 +149,13 @@ pub fn v_charlie(nv: f64, nl: f64, alpha: f64) -> f64 {
     1.0 / ((1.0 + lambda_charlie(nv, alpha) + lambda_charlie(nl, alpha)) * 4.0 * nv * nl)
 }
 
+/// The sheen visibility as the glTF Sample Viewer evaluates it (`V_Sheen`): [`v_charlie`]
+/// clamped to `[0, 1]` (CONVENTIONS.md's third LUT channel).
+#[inline]
+pub fn v_sheen(nv: f64, nl: f64, alpha: f64) -> f64 {
+    v_charlie(nv, nl, alpha).clamp(0.0, 1.0)
+}
+
 /// A prefiltering lobe: which distribution a chain convolves the environment with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]

@@ -279,7 +279,7 @@ pub fn sheen_texel(nv: f64, roughness: f64, grid: usize) -> f64 {
             if l.z <= 0.0 || v.dot(h) <= 0.0 {
                 continue;
             }
-            sum += 4.0 * crate::brdf::v_charlie(nv, l.z, alpha) * l.z * v.dot(h) / cos;
+            sum += 4.0 * crate::brdf::v_sheen(nv, l.z, alpha) * l.z * v.dot(h) / cos;
         }
     }
     sum / (grid * grid) as f64

@@ -62,7 +62,7 @@ fn sheen_of_a_constant_environment_is_that_constant_at_every_roughness() {
 
 /// `∫ D V n.l dl` over the upper hemisphere of `l` on a fine (θ, φ) midpoint grid: no
 /// half-vector sampling, so it shares nothing with the baker's estimator.
-fn sheen_albedo_brute_force(nv: f64, r: f64) -> f64 {
+fn sheen_albedo_brute_force(nv: f64, r: f64, clamp_visibility: bool) -> f64 {
     let alpha = r * r;
     let v = [(1.0 - nv * nv).sqrt(), 0.0, nv];
     let (nt, np) = (1500, 1500);
@@ -75,7 +75,13 @@ fn sheen_albedo_brute_force(nv: f64, r: f64) -> f64 {
             let l = [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()];
             let h = normalize([l[0] + v[0], l[1] + v[1], l[2] + v[2]]);
             let d = iblbake::brdf::d_charlie(h[2], alpha);
+            // The Sample Viewer's V_Sheen: the visibility fit clamped to [0, 1].
             let vis = iblbake::brdf::v_charlie(nv, l[2], alpha);
+            let vis = if clamp_visibility {
+                vis.clamp(0.0, 1.0)
+            } else {
+                vis
+            };
             s += d * vis * l[2] * t.sin() * dt * (2.0 * PI / np as f64);
         }
     }
@@ -95,16 +101,30 @@ fn lut_sheen_channel_matches_a_hemisphere_quadrature_and_stays_in_range() {
     let e = lut
         .sheen
         .expect("the sheen channel is baked with the sheen chain");
-    // Not bounded by 1: the Charlie visibility fit lets the albedo exceed 1 at grazing n.v
-    // and low roughness (the quadrature below agrees), so only finiteness and sign hold.
     for v in &e {
         assert!(v.is_finite() && *v >= 0.0, "albedo {v}");
     }
+    // The clamp is what the contract asks for: in the first texel (grazing n.v, low
+    // roughness) the unclamped fit gives an albedo above 1; the baked channel follows the
+    // clamped quadrature and stays below 1 there.
+    let (nv, r) = (0.5 / 16.0, 0.5 / 16.0);
+    let unclamped = sheen_albedo_brute_force(nv, r, false);
+    let clamped = sheen_albedo_brute_force(nv, r, true);
+    assert!(
+        (clamped - e[0] as f64).abs() < 5e-3 * clamped.max(1.0),
+        "{clamped} vs {}",
+        e[0]
+    );
+    assert!(
+        unclamped > 1.0 && e[0] < 1.0,
+        "unclamped {unclamped} vs baked {}",
+        e[0]
+    );
     let mut worst = 0.0f64;
     for (i, j) in [(1, 6), (4, 8), (8, 10), (12, 15), (15, 12), (6, 5), (2, 1)] {
         let nv = (i as f64 + 0.5) / 16.0;
         let r = (j as f64 + 0.5) / 16.0;
-        let want = sheen_albedo_brute_force(nv, r);
+        let want = sheen_albedo_brute_force(nv, r, true);
         let got = e[j * 16 + i] as f64;
         eprintln!("n.v {nv:.3} r {r:.3}: baked {got:.5}, quadrature {want:.5}");
         worst = worst.max((got - want).abs());

@@ -44,7 +44,7 @@ pub struct Lut {
 }
 
 /// How bake.json names the third channel.
-pub const SHEEN_CHANNEL: &str = "charlie-sheen-albedo: E(n.v, r) = ∫ D_charlie(h) V_charlie(v, l) n.l dl, Estevez & Kulla 2017 D and visibility fit as in glTF KHR_materials_sheen, alpha = r^2, F = 1";
+pub const SHEEN_CHANNEL: &str = "charlie-sheen-albedo: E(n.v, r) = ∫ D_charlie(h) V_sheen(v, l) n.l dl, Estevez & Kulla 2017 D, V_sheen = the KHR_materials_sheen visibility fit clamped to [0, 1] as the glTF Sample Viewer evaluates it (its lut_sheen_E), alpha = r^2, F = 1";
 
 /// The Charlie sheen albedo at one `n.v` and sheen roughness, with `samples` Hammersley
 /// half vectors drawn from `D_charlie(h) n.h` (`sin θh = u^(1/(2 + 1/alpha))`); each sample
@@ -67,7 +67,7 @@ pub fn integrate_sheen(nv: f64, roughness: f64, samples: u32) -> f64 {
             continue;
         }
         // f = D V; pdf(l) = D n.h / (4 v.h); f n.l / pdf = 4 V n.l v.h / n.h.
-        sum += 4.0 * brdf::v_charlie(nv, nl, alpha) * nl * vh / cos;
+        sum += 4.0 * brdf::v_sheen(nv, nl, alpha) * nl * vh / cos;
     }
     sum / samples as f64
 }
