@@ -210,6 +210,7 @@ impl Options {
             }
         }
         self.precision.available()?;
+        self.profile.check(self)?;
         if let Some(z) = self.zstd {
             if !(1..=22).contains(&z) {
                 return bad(format!("--zstd {z} is outside 1..=22"));
@@ -226,7 +227,7 @@ impl Options {
                 return bad(format!("--name '{n}' is not a plain file-name prefix"));
             }
         }
-        self.profile.check(self)
+        Ok(())
     }
 
     /// These options with the profile `p` and its engine's own texel precision and zstd level.

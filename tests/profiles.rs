@@ -1,0 +1,354 @@
+//! Engine profiles and texel formats: each profile's orientation, roughness per level and SH,
+//! read back from the files it writes; what each format's packing costs; zstd; options an
+//! engine cannot read refused. (The engines' own loaders read these files in
+//! `cargo xtask engines`.)
+
+use glam::{DVec3, Vec3};
+use iblbake::cube::{self, Cube};
+use iblbake::encode::{self, ktx1, Precision};
+use iblbake::profile::filament;
+use iblbake::{Bake, OutputFormat, Products, Profile};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(name)
+}
+
+fn manifest(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("bake.json")).unwrap()).unwrap()
+}
+
+/// The cube levels of a KTX2 file, as RGB cubes.
+fn ktx2_cubes(path: &Path) -> Vec<Cube> {
+    let bytes = std::fs::read(path).unwrap();
+    let (_, channels, levels) = encode::ktx2::decode(&bytes).unwrap();
+    levels
+        .into_iter()
+        .map(|l| {
+            let size = ((l.len() / channels / 6) as f64).sqrt() as usize;
+            Cube {
+                size,
+                data: l
+                    .chunks_exact(channels)
+                    .map(|t| [t[0], t[1], t[2]])
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+fn small(profile: Profile) -> Bake {
+    Bake::new(fixture("interior.exr"))
+        .profile(profile)
+        .quality(iblbake::Quality::Draft)
+        .force(true)
+}
+
+#[test]
+fn bevy_files_hold_the_default_bake_at_bevys_z_flipped_lookup() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (def, bevy) = (tmp.path().join("default"), tmp.path().join("bevy"));
+    let products = Products::SKYBOX | Products::SPECULAR | Products::IRRADIANCE;
+    small(Profile::Default)
+        .products(products)
+        .precision(Precision::Float32)
+        .out_dir(&def)
+        .run()
+        .unwrap();
+    small(Profile::Bevy)
+        .products(products)
+        .precision(Precision::Float32)
+        .zstd(None)
+        .out_dir(&bevy)
+        .run()
+        .unwrap();
+    for (product, role) in [
+        ("skybox", "skybox"),
+        ("specular", "specular"),
+        ("irradiance", "diffuse"),
+    ] {
+        let theirs = ktx2_cubes(&def.join(format!("{product}.ktx2")));
+        let ours = ktx2_cubes(&bevy.join(format!("interior_{role}_float32.ktx2")));
+        assert_eq!(ours.len(), theirs.len());
+        for (o, t) in ours.iter().zip(&theirs) {
+            let n = o.size;
+            let mut mirrored_differs = 0;
+            for i in 0..o.data.len() {
+                let (f, c, r) = (i / (n * n), i % n, (i / n) % n);
+                let s = cube::texel_dir(f, n, c, r);
+                let w = Vec3::new(s.x, s.y, -s.z);
+                assert_eq!(
+                    o.data[i],
+                    t.data[cube::dir_to_index(n, w)],
+                    "{product} texel {i}"
+                );
+                mirrored_differs += (o.data[i] != t.data[i]) as usize;
+            }
+            // The environment is asymmetric, so the flip is visible in the file (a 1- or 2-px
+            // level has too few texels for that to hold).
+            if n >= 4 {
+                assert!(
+                    mirrored_differs * 2 > o.data.len(),
+                    "{product}: {mirrored_differs}"
+                );
+            }
+        }
+    }
+    let m = manifest(&bevy);
+    assert_eq!(m["conventions"]["cube_profile"], "bevy");
+    // Linear roughness over the chain, the last level at 1, as Bevy's lod mapping reads it.
+    let levels = m["products"]["specular"]["levels"].as_array().unwrap();
+    for (k, l) in levels.iter().enumerate() {
+        let want = k as f64 / (levels.len() - 1) as f64;
+        assert!((l["roughness"].as_f64().unwrap() - want).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn bevy_defaults_to_rgb9e5_with_zstd_in_bevys_file_names() {
+    let tmp = tempfile::tempdir().unwrap();
+    small(Profile::Bevy).out_dir(tmp.path()).run().unwrap();
+    for role in ["skybox", "specular", "diffuse"] {
+        let path = tmp.path().join(format!("interior_{role}_rgb9e5_zstd.ktx2"));
+        let bytes = std::fs::read(&path).unwrap();
+        let r = ktx2::Reader::new(&bytes[..]).unwrap();
+        assert_eq!(
+            r.header().format,
+            Some(ktx2::Format::E5B9G9R9_UFLOAT_PACK32)
+        );
+        assert_eq!(
+            r.header().supercompression_scheme,
+            Some(ktx2::SupercompressionScheme::Zstandard)
+        );
+        assert_eq!(r.header().face_count, 6);
+    }
+}
+
+#[test]
+fn filament_chain_is_256_to_16_px_on_filaments_roughness_curve_with_cmgens_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("studio_env");
+    small(Profile::Filament).out_dir(&out).run().unwrap();
+    let m = manifest(&out);
+    let levels = m["products"]["specular"]["levels"].as_array().unwrap();
+    let sizes: Vec<u64> = levels.iter().map(|l| l["size"].as_u64().unwrap()).collect();
+    assert_eq!(sizes, [256, 128, 64, 32, 16]);
+    for (i, l) in levels.iter().enumerate() {
+        let pr = l["roughness"].as_f64().unwrap();
+        // The shader's lod = (n - 1) pr (2 - pr) must land on the level's index.
+        assert!(
+            (4.0 * pr * (2.0 - pr) - i as f64).abs() < 1e-5,
+            "level {i}: {pr}"
+        );
+    }
+    // cmgen names the files after the --deploy directory.
+    let ibl = ktx1::read(&std::fs::read(out.join("studio_env_ibl.ktx")).unwrap()).unwrap();
+    assert_eq!(ibl.gl[3], 0x8C3A, "R11F_G11F_B10F");
+    assert_eq!((ibl.faces, ibl.levels.len(), ibl.width), (6, 5, 256));
+    let sky = ktx1::read(&std::fs::read(out.join("studio_env_skybox.ktx")).unwrap()).unwrap();
+    assert_eq!(sky.levels.len(), 1);
+    // The `sh` entry and sh.txt hold the same nine pre-scaled coefficients.
+    let txt = std::fs::read_to_string(out.join("sh.txt")).unwrap();
+    let from_txt: Vec<Vec<f64>> = txt
+        .lines()
+        .map(|l| {
+            l[l.find('(').unwrap() + 1..l.find(')').unwrap()]
+                .split(',')
+                .map(|v| v.trim().parse().unwrap())
+                .collect()
+        })
+        .collect();
+    let from_ktx: Vec<Vec<f64>> = ibl
+        .value("sh")
+        .unwrap()
+        .lines()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(from_txt.len(), 9);
+    for (a, b) in from_txt.iter().zip(&from_ktx) {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-6 * a[c].abs().max(1.0),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+    assert!(txt
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("// L00, irradiance, pre-scaled base"));
+}
+
+/// Solid-angle-weighted relative RMSE of the SH polynomial `eval` against a cube.
+fn sh_error(cube: &Cube, eval: impl Fn(DVec3) -> [f64; 3]) -> f64 {
+    let n = cube.size;
+    let omega = cube::face_solid_angles(n);
+    let (mut err, mut norm) = (0.0, 0.0);
+    for (i, t) in cube.data.iter().enumerate() {
+        let (f, c, r) = (i / (n * n), i % n, (i / n) % n);
+        let e = eval(cube::texel_dir(f, n, c, r).as_dvec3());
+        for k in 0..3 {
+            err += omega[i % (n * n)] * (e[k] - t[k] as f64).powi(2);
+            norm += omega[i % (n * n)] * (t[k] as f64).powi(2);
+        }
+    }
+    (err / norm).sqrt()
+}
+
+#[test]
+fn filament_sh_evaluated_as_filaments_shader_fits_its_irradiance_cube_as_ours_fits_ours() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("env");
+    let baked = small(Profile::Filament)
+        .precision(Precision::Half)
+        .out_dir(&out)
+        .run()
+        .unwrap();
+    let sh = baked.manifest.unwrap().products.sh9.unwrap().sh;
+    let file = ktx1::read(&std::fs::read(out.join("env_irradiance.ktx")).unwrap()).unwrap();
+    let rgb = file.level_rgb(0).unwrap();
+    let irr_file = Cube {
+        size: file.width as usize,
+        data: rgb.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+    };
+    let c = filament::prescaled(&sh);
+    let theirs = sh_error(&irr_file, |d| filament::evaluate_prescaled(&c, d));
+    // The same fit in the world frame, with our own basis and the default irradiance cube
+    // (undoing Filament's orientation on the texels).
+    let irr_world = irr_file.reoriented(|w| Vec3::new(-w.z, w.y, w.x));
+    let ours = sh_error(&irr_world, |d| {
+        iblbake::sh::evaluate(&sh.irradiance, d).map(|v| v.max(0.0))
+    });
+    // Evaluated in the wrong frame, the SH would not fit.
+    let unrotated = sh_error(&irr_file, |d| {
+        iblbake::sh::evaluate(&sh.irradiance, d).map(|v| v.max(0.0))
+    });
+    eprintln!(
+        "SH9 fit: filament frame {theirs:.5}, world frame {ours:.5}, unrotated {unrotated:.5}"
+    );
+    assert!((theirs - ours).abs() < 1e-3 * ours, "{theirs} vs {ours}");
+    assert!(unrotated > 3.0 * ours, "{unrotated} vs {ours}");
+}
+
+/// Each format rounds to the nearest value it holds: the error of every channel is at most
+/// half a step, `2^-(mantissa bits + 1)` of the value (of the texel's largest channel for the
+/// shared exponent of RGB9E5), or half the smallest denormal step.
+#[test]
+fn packed_formats_round_every_texel_of_a_real_bake_to_within_half_a_step() {
+    let loaded =
+        iblbake::input::load(&fixture("sunrise.exr"), iblbake::NonFinitePolicy::Refuse).unwrap();
+    let opts = iblbake::Options {
+        products: Products::SKYBOX | Products::SPECULAR,
+        quality: iblbake::Quality::Draft,
+        ..Default::default()
+    };
+    let baked = iblbake::bake::bake(&loaded.env, &opts).unwrap();
+    let mut chain = baked.specular.unwrap().1;
+    chain.extend(baked.skybox.unwrap());
+    // (precision, relative half step per channel R G B, smallest step)
+    let formats = [
+        (Precision::Half, [2f32.powi(-11); 3], false, 2f32.powi(-24)),
+        (Precision::Rgb9e5, [2f32.powi(-9); 3], true, 2f32.powi(-24)),
+        (
+            Precision::B10g11r11,
+            [2f32.powi(-7), 2f32.powi(-7), 2f32.powi(-6)],
+            false,
+            2f32.powi(-19),
+        ),
+    ];
+    for (precision, half_step, shared, tiny) in formats {
+        for c in &chain {
+            let n = c.size;
+            let rgba = encode::cube_levels_rgba(std::slice::from_ref(c));
+            let (bytes, clamped) = encode::encode_level(precision, 4, (n, n, 6), &rgba[0]).unwrap();
+            assert_eq!(clamped, 0, "sunrise's 3.4e4 sun fits every format");
+            let back = encode::decode_level(precision, 4, (n, n, 6), &bytes).unwrap();
+            for (t, b) in c.data.iter().zip(back.chunks_exact(4)) {
+                let maxc = t[0].max(t[1]).max(t[2]);
+                for k in 0..3 {
+                    // When the largest mantissa rounds up to 512 the exponent steps up: the
+                    // half step is then 2^-9 of a maximum just below a power of two, up to
+                    // 512/511 of it.
+                    let scale = if shared { maxc * 512.0 / 511.0 } else { t[k] };
+                    let bound = half_step[k] * scale * (1.0 + 1e-6) + tiny;
+                    assert!(
+                        (b[k] - t[k]).abs() <= bound,
+                        "{} {n} px: {} -> {} (bound {bound})",
+                        precision.name(),
+                        t[k],
+                        b[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn zstd_makes_the_default_bake_smaller_and_inflates_to_the_same_texels() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (plain, packed) = (tmp.path().join("plain"), tmp.path().join("zstd"));
+    small(Profile::Default).out_dir(&plain).run().unwrap();
+    small(Profile::Default)
+        .zstd(Some(3))
+        .out_dir(&packed)
+        .run()
+        .unwrap();
+    let (mut a, mut b) = (0u64, 0u64);
+    for f in [
+        "skybox.ktx2",
+        "specular.ktx2",
+        "irradiance.ktx2",
+        "brdf_lut.ktx2",
+    ] {
+        let (x, y) = (
+            std::fs::read(plain.join(f)).unwrap(),
+            std::fs::read(packed.join(f)).unwrap(),
+        );
+        a += x.len() as u64;
+        b += y.len() as u64;
+        assert_eq!(
+            encode::ktx2::decode(&x).unwrap().2,
+            encode::ktx2::decode(&y).unwrap().2,
+            "{f}"
+        );
+    }
+    eprintln!("zstd 3: {a} -> {b} bytes ({:.2}x)", a as f64 / b as f64);
+    assert!(a > b, "{a} vs {b}");
+}
+
+#[test]
+fn profiles_refuse_options_their_engine_cannot_read_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: Vec<(Bake, &str)> = vec![
+        (
+            small(Profile::Bevy).format(OutputFormat::Exr),
+            "Bevy loads no EXR",
+        ),
+        (
+            small(Profile::Filament).precision(Precision::Rgb9e5),
+            "R11F_G11F_B10F",
+        ),
+        (
+            small(Profile::Filament).zstd(Some(3)),
+            "has no supercompression",
+        ),
+        (
+            small(Profile::Filament).options(iblbake::Options {
+                specular_levels: 6,
+                ..iblbake::Options::default().with_profile(Profile::Filament)
+            }),
+            "at least 16 px",
+        ),
+    ];
+    for (k, (bake, needle)) in cases.into_iter().enumerate() {
+        let out = tmp.path().join(k.to_string());
+        let err = bake.out_dir(&out).run().unwrap_err().to_string();
+        assert!(err.contains(needle), "{err}");
+        assert!(!err.contains('\n'), "one line: {err}");
+        assert!(!out.exists(), "case {k} wrote {}", out.display());
+    }
+}
