@@ -1,4 +1,4 @@
-//! Describes a KTX2 or EXR file (what `iblbake info` prints), read through the `ktx2` and
+//! Describes a KTX2, KTX1 or EXR file (what `iblbake info` prints), read through the `ktx2` and
 //! `exr` crates rather than this crate's writers.
 
 use crate::error::{Error, Result};
@@ -20,17 +20,62 @@ pub fn describe(path: &Path) -> Result<String> {
         let r = ktx2::Reader::new(&bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
         let h = r.header();
         let _ = writeln!(s, "{}: KTX2", path.display());
-        let _ = writeln!(s, "  format      {:?}", h.format);
+        let _ = writeln!(
+            s,
+            "  format      {}",
+            crate::encode::ktx2::format_name(h.format)
+        );
         let _ = writeln!(s, "  size        {} x {}", h.pixel_width, h.pixel_height);
         let _ = writeln!(s, "  faces       {}", h.face_count);
         let _ = writeln!(s, "  levels      {}", h.level_count);
+        let sc = match h.supercompression_scheme {
+            None => "none".to_string(),
+            Some(x) => format!("{x:?}"),
+        };
+        let _ = writeln!(s, "  supercompression {sc}");
         for (k, l) in r.levels().enumerate() {
             let w = (h.pixel_width >> k).max(1);
-            let _ = writeln!(s, "    level {k}: {w} px, {} bytes", l.data.len());
+            let _ = if h.supercompression_scheme.is_some() {
+                writeln!(
+                    s,
+                    "    level {k}: {w} px, {} bytes ({} inflated)",
+                    l.data.len(),
+                    l.uncompressed_byte_length
+                )
+            } else {
+                writeln!(s, "    level {k}: {w} px, {} bytes", l.data.len())
+            };
         }
         for (k, v) in r.key_value_data() {
             let v = String::from_utf8_lossy(v);
             let _ = writeln!(s, "  {k:<11} {}", v.trim_end_matches('\0'));
+        }
+    } else if bytes.starts_with(&crate::encode::ktx1::IDENTIFIER) {
+        let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(format!("bad KTX1: {e}")))?;
+        let format = match crate::encode::ktx1::precision_of(k.gl[3]) {
+            Some(crate::Precision::B10g11r11) => "R11F_G11F_B10F".to_string(),
+            Some(crate::Precision::Half) => "RGB16F".to_string(),
+            Some(crate::Precision::Float32) => "RGB32F".to_string(),
+            _ => format!("glInternalFormat {:#06x}", k.gl[3]),
+        };
+        let _ = writeln!(s, "{}: KTX1", path.display());
+        let _ = writeln!(
+            s,
+            "  format      {format} (glType {:#06x}, glFormat {:#06x})",
+            k.gl[0], k.gl[2]
+        );
+        let _ = writeln!(s, "  size        {} x {}", k.width, k.height);
+        let _ = writeln!(s, "  faces       {}", k.faces);
+        let _ = writeln!(s, "  levels      {}", k.levels.len());
+        for (i, l) in k.levels.iter().enumerate() {
+            let w = (k.width >> i).max(1);
+            let bytes: usize = l.iter().map(Vec::len).sum();
+            let _ = writeln!(s, "    level {i}: {w} px, {bytes} bytes");
+        }
+        for (key, v) in &k.key_values {
+            let v = String::from_utf8_lossy(v);
+            let v = v.trim_end().replace('\n', " | ");
+            let _ = writeln!(s, "  {key:<11} {v}");
         }
     } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&bytes), false)
@@ -58,7 +103,7 @@ pub fn describe(path: &Path) -> Result<String> {
             );
         }
     } else {
-        return Err(bad("not a KTX2 or OpenEXR file".into()));
+        return Err(bad("not a KTX2, KTX1 or OpenEXR file".into()));
     }
     Ok(s)
 }

@@ -19,6 +19,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per run: the size of the `Bake` variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Bake an environment (.hdr or .exr, equirectangular) into IBL products.
@@ -395,12 +397,12 @@ fn run(cmd: Command) -> Result<(), String> {
                     Err(e) if files.len() == 1 => return Err(e.to_string()),
                     Err(e) => {
                         eprintln!("iblbake: {e}");
-                        first_error.get_or_insert_with(|| e.to_string());
+                        first_error = Some(e);
                     }
                 }
             }
             match first_error {
-                Some(e) => Err(format!("{e} (and every other file described above)")),
+                Some(_) => Err("some of the files could not be described (see above)".into()),
                 None => Ok(()),
             }
         }

@@ -352,3 +352,31 @@ fn profiles_refuse_options_their_engine_cannot_read_and_write_nothing() {
         assert!(!out.exists(), "case {k} wrote {}", out.display());
     }
 }
+
+#[test]
+fn info_describes_several_files_with_format_names_ktx1_supercompression_and_key_values() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (bevy, fil) = (tmp.path().join("b"), tmp.path().join("f"));
+    small(Profile::Bevy).out_dir(&bevy).run().unwrap();
+    small(Profile::Filament).out_dir(&fil).run().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .arg("info")
+        .arg(bevy.join("interior_diffuse_rgb9e5_zstd.ktx2"))
+        .arg(fil.join("f_ibl.ktx"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "format      E5B9G9R9_UFLOAT_PACK32",
+        "supercompression Zstandard",
+        "KTXwriter   iblbake",
+        "f_ibl.ktx: KTX1",
+        "format      R11F_G11F_B10F",
+        "levels      5",
+        "sh          ",
+    ] {
+        assert!(text.contains(needle), "missing '{needle}' in:\n{text}");
+    }
+    assert!(!text.contains("Some("), "{text}");
+}

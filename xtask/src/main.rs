@@ -8,6 +8,7 @@ use std::time::Instant;
 mod accuracy;
 mod bench;
 mod engines;
+mod formats;
 mod golden;
 mod oiio;
 mod test;
@@ -28,8 +29,9 @@ fn main() {
         Some("oiio") => oiio::run(&args[1..]),
         Some("golden") => golden::run(&args[1..]),
         Some("engines") => engines::run(&args[1..]),
+        Some("formats") => formats::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | engines | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | engines | formats | golden>"
                 .to_string(),
         ),
     };
