@@ -359,6 +359,8 @@ pub struct Timings {
     pub sh9_ms: f64,
     /// The BRDF LUT.
     pub lut_ms: f64,
+    /// Encoding every file (KTX2/KTX1/EXR, zstd, BC6H, reorienting for a profile).
+    pub encode_ms: f64,
 }
 
 /// Everything a bake computed, before encoding.

@@ -398,6 +398,7 @@ pub fn write(
     opts: &Options,
     cache_key: String,
 ) -> Result<Outputs> {
+    let encode_start = std::time::Instant::now();
     let mut st = Staging::new(out_dir)?.protect(input_path);
     let views =
         (opts.latlong && opts.format.exr()).then_some((loaded.env.width, loaded.env.height));
@@ -553,6 +554,8 @@ pub fn write(
             blake3: hash(&f.bytes),
         });
     }
+    let mut timings = baked.timings.clone();
+    timings.encode_ms = encode_start.elapsed().as_secs_f64() * 1e3;
     let manifest = Manifest {
         tool: Tool::default(),
         cache_key,
@@ -577,7 +580,7 @@ pub fn write(
         products,
         profile_files,
         overflow_clamped: clamped,
-        timings_ms: baked.timings.clone(),
+        timings_ms: timings,
     };
     let json = serde_json::to_vec_pretty(&manifest).map_err(|e| Error::Encode {
         path: out_dir.join("bake.json"),

@@ -116,6 +116,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
+    profiles(&mut md, runs, &out)?;
     plan_savings(&mut md, runs, &out)?;
     let _ = writeln!(md);
     for (f, m, ratio) in summary {
@@ -128,6 +129,89 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let path = root().join("docs").join("bench.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
     println!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Each engine profile's full bake of interior.exr against the default one, runs
+/// interleaved: what a profile costs beyond its encoding.
+fn profiles(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
+    use iblbake::{Precision, Profile};
+    let input = root().join("fixtures").join("interior.exr");
+    let jobs: Vec<(&str, Options)> = vec![
+        ("default (RGBA16F)", Options::default()),
+        (
+            "default, --zstd 3",
+            Options {
+                zstd: Some(3),
+                ..Options::default()
+            },
+        ),
+        (
+            "default, --precision bc6h",
+            Options {
+                precision: Precision::Bc6h,
+                ..Options::default()
+            },
+        ),
+        (
+            "bevy (RGB9E5 + zstd 3)",
+            Options::default().with_profile(Profile::Bevy),
+        ),
+        (
+            "filament (KTX1 R11F_G11F_B10F)",
+            Options::default().with_profile(Profile::Filament),
+        ),
+    ];
+    let mut walls = vec![Vec::new(); jobs.len()];
+    let mut encode = vec![Vec::new(); jobs.len()];
+    let mut bytes = vec![0u64; jobs.len()];
+    for _ in 0..runs {
+        for (i, (_, opts)) in jobs.iter().enumerate() {
+            let (secs, res) = time(|| {
+                Bake::new(&input)
+                    .out_dir(out.join(format!("profile{i}")))
+                    .options(opts.clone())
+                    .force(true)
+                    .run()
+            });
+            let res = res.map_err(|e| e.to_string())?;
+            bytes[i] = bytes_of(&res);
+            let m = res
+                .manifest
+                .as_ref()
+                .ok_or("a forced bake has a manifest")?;
+            encode[i].push(m.timings_ms.encode_ms);
+            walls[i].push(secs);
+        }
+    }
+    let _ = writeln!(
+        md,
+        "
+## Engine profiles and texel formats
+
+A full bake of interior.exr per profile or format, runs interleaved ({runs} each, median). Encode: every file's encoding (KTX2/KTX1, zstd, BC6H, reorienting), from bake.json's `timings_ms.encode_ms`. `beyond encode`: the wall-time difference to the default bake minus the difference in encode time (what the profile costs outside encoding; noise is a few tens of ms).
+"
+    );
+    let _ = writeln!(
+        md,
+        "| bake | median s | vs default | encode ms | beyond encode ms | bytes |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let (w0, e0) = (median(walls[0].clone()), median(encode[0].clone()));
+    for (i, (label, _)) in jobs.iter().enumerate() {
+        let (w, e) = (median(walls[i].clone()), median(encode[i].clone()));
+        let _ = writeln!(
+            md,
+            "| {label} | {w:.3} | {:.2}x | {e:.0} | {:+.0} | {} |",
+            w / w0,
+            1e3 * (w - w0) - (e - e0),
+            bytes[i]
+        );
+        println!(
+            "{label}: median {w:.3} s, encode {e:.0} ms, {} bytes",
+            bytes[i]
+        );
+    }
     Ok(())
 }
 
