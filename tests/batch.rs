@@ -164,3 +164,35 @@ products = "specular"
         .ends_with("rough.gltf"));
     assert!(bake["products"].get("skybox").is_none());
 }
+
+#[test]
+fn a_manifest_job_can_name_an_engine_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = common::fixture("sunrise.exr");
+    let manifest = dir.path().join("m.json");
+    std::fs::write(
+        &manifest,
+        serde_json::json!({
+            "defaults": {"size": 16, "quality": "draft", "products": "skybox,specular,irradiance"},
+            "job": [
+                {"input": input, "out": "bevy", "profile": "bevy", "name": "sky"},
+                {"input": input, "out": "plain", "profile": "bevy", "zstd": 0},
+            ]
+        })
+        .to_string(),
+    )
+    .unwrap();
+    let m = iblbake::batch::read_manifest(&manifest, |_| Err("json only".into())).unwrap();
+    for k in 0..2 {
+        let r = iblbake::batch::run_job(&m, k, dir.path());
+        assert!(r.error.is_none(), "{:?}", r.error);
+    }
+    assert!(dir
+        .path()
+        .join("bevy/sky_specular_rgb9e5_zstd.ktx2")
+        .exists());
+    assert!(dir
+        .path()
+        .join("plain/sunrise_specular_rgb9e5.ktx2")
+        .exists());
+}

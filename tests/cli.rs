@@ -174,3 +174,108 @@ fn lut_emit_c_compiles_and_holds_the_baked_values() {
         "{out}"
     );
 }
+
+/// An EXR of a constant sky with a 2x2 sun far above what half floats hold.
+fn write_sun_exr(path: &std::path::Path, sun: f32) {
+    exr::prelude::write_rgb_file(path, 64, 32, |x, y| {
+        if (30..32).contains(&x) && (10..12).contains(&y) {
+            (sun, sun, sun)
+        } else {
+            (0.5, 0.5, 0.5)
+        }
+    })
+    .unwrap();
+}
+
+#[test]
+fn a_format_that_clamps_says_how_much_energy_it_removed_and_what_keeps_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sun.exr");
+    write_sun_exr(&input, 1e6);
+    let bake = |precision: &str, out: &str| {
+        let out = dir.path().join(out);
+        let o = iblbake(&[
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "16",
+            "--products",
+            "skybox,irradiance",
+            "--precision",
+            precision,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("bake.json")).unwrap()).unwrap();
+        (String::from_utf8_lossy(&o.stderr).to_string(), m)
+    };
+    let (stderr, m) = bake("half", "half");
+    let share = m["products"]["skybox"]["clamped"]["energy_share"]
+        .as_f64()
+        .unwrap();
+    let values = m["products"]["skybox"]["clamped"]["values"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        values > 0 && share > 0.0 && share < 1.0,
+        "{values} values, share {share}"
+    );
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("warning: skybox:"))
+        .unwrap_or_else(|| panic!("no skybox warning in: {stderr}"));
+    assert!(
+        line.contains(&format!("{values} values above 65504")),
+        "{line}"
+    );
+    assert!(line.contains(&format!("{:.3} %", 100.0 * share)), "{line}");
+    assert!(line.contains("--precision float32 keeps it"), "{line}");
+    // The irradiance cube (E / pi of a sky whose sun is a few pixels) holds nothing above
+    // the half range, so it gets no warning.
+    assert!(!stderr.contains("warning: irradiance"), "{stderr}");
+    let (stderr, m) = bake("float32", "float");
+    assert!(!stderr.contains("warning:"), "{stderr}");
+    assert_eq!(m["products"]["skybox"]["clamped"]["values"], 0);
+}
+
+#[test]
+fn bake_with_a_profile_prints_it_and_writes_the_engines_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pisa");
+    let input = fixture("sunrise.exr");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--profile",
+        "filament",
+        "--quality",
+        "draft",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("profile filament: C(s) = L(s.z, s.y, -s.x)"),
+        "{stdout}"
+    );
+    for f in ["pisa_ibl.ktx", "pisa_skybox.ktx", "sh.txt", "bake.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--profile",
+        "filament",
+        "--levels",
+        "6",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("at least 16 px"), "{err}");
+}

@@ -462,6 +462,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let _ = writeln!(md);
     let _ = writeln!(md, "![error vs time](accuracy.svg)\n");
+    md.push_str(&crate::formats::marked_section()?);
 
     let path = root().join("docs").join("accuracy.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
