@@ -3,6 +3,7 @@
 //! of NaN, Inf and finite values, accumulated in f64. For any `.hdr`/`.exr` input (as
 //! decoded, before the bad-texel policy) and any KTX2 or EXR this crate writes.
 
+use crate::encode::Precision;
 use crate::error::{Error, Result};
 use std::fmt::Write;
 use std::path::Path;
@@ -178,9 +179,6 @@ enum Split {
     Faces,
 }
 
-/// Turns a level's bytes into interleaved floats.
-type Decoder = fn(&[u8]) -> Vec<f32>;
-
 fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>> {
     let bad = |r: String| Error::Decode {
         path: path.to_path_buf(),
@@ -189,29 +187,29 @@ fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>
     let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
     let h = r.header();
     let faces = h.face_count.max(1) as usize;
-    let (names, decode): (Vec<&str>, Decoder) = match h.format {
-        Some(ktx2::Format::R16G16B16A16_SFLOAT) => (vec!["R", "G", "B", "A"], |b| half_values(b)),
-        Some(ktx2::Format::R16G16_SFLOAT) => (vec!["R", "G"], |b| half_values(b)),
-        Some(ktx2::Format::R32G32B32A32_SFLOAT) => (vec!["R", "G", "B", "A"], |b| f32_values(b)),
-        Some(ktx2::Format::R32G32_SFLOAT) => (vec!["R", "G"], |b| f32_values(b)),
-        Some(ktx2::Format::E5B9G9R9_UFLOAT_PACK32) => (vec!["R", "G", "B"], |b| {
-            b.chunks_exact(4)
-                .flat_map(|w| {
-                    crate::encode::packed::unpack_rgb9e5(u32::from_le_bytes([
-                        w[0], w[1], w[2], w[3],
-                    ]))
-                })
-                .collect()
-        }),
-        other => return Err(bad(format!("unsupported KTX2 format {other:?}"))),
+    // Every format this crate writes, inflated when supercompressed; the RGB-only packed and
+    // block formats decode to RGBA with alpha 1 and are reported as RGB.
+    let (precision, channels, levels) = crate::encode::ktx2::decode(bytes).map_err(bad)?;
+    let rgb_only = !matches!(precision, Precision::Half | Precision::Float32);
+    let names: Vec<&str> = match (channels, rgb_only) {
+        (2, _) => vec!["R", "G"],
+        (_, true) => vec!["R", "G", "B"],
+        _ => vec!["R", "G", "B", "A"],
     };
     let mut out = Vec::new();
-    for (k, level) in r.levels().enumerate() {
+    for (k, values) in levels.into_iter().enumerate() {
         let (w, hh) = (
             (h.pixel_width as usize >> k).max(1),
             (h.pixel_height.max(1) as usize >> k).max(1),
         );
-        let values = decode(level.data);
+        let values: Vec<f32> = if rgb_only {
+            values
+                .chunks_exact(4)
+                .flat_map(|t| [t[0], t[1], t[2]])
+                .collect()
+        } else {
+            values
+        };
         let label = path.display().to_string();
         if split == Split::Faces && faces > 1 {
             let per = values.len() / faces;
@@ -239,18 +237,6 @@ fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>
         }
     }
     Ok(out)
-}
-
-fn half_values(b: &[u8]) -> Vec<f32> {
-    b.chunks_exact(2)
-        .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
-        .collect()
-}
-
-fn f32_values(b: &[u8]) -> Vec<f32> {
-    b.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
 }
 
 /// Statistics of the file at `path` (level 0 only unless `all_levels`; then every level and

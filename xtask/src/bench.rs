@@ -189,7 +189,7 @@ fn profiles(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), S
         "
 ## Engine profiles and texel formats
 
-A full bake of interior.exr per profile or format, runs interleaved ({runs} each, median). Encode: every file's encoding (KTX2/KTX1, zstd, BC6H, reorienting), from bake.json's `timings_ms.encode_ms`. `beyond encode`: the wall-time difference to the default bake minus the difference in encode time (what the profile costs outside encoding; noise is a few tens of ms).
+A full bake of interior.exr per profile or format, runs interleaved ({runs} each, median). Encode: every file's encoding (KTX2/KTX1, zstd, BC6H, reorienting), from bake.json's `timings_ms.encode_ms`. `beyond encode`: the wall-time difference to the default bake minus the difference in encode time (what the profile costs outside encoding; on this shared 2-core machine one run varies by ±0.3 s, so only a difference that stays across reruns means anything).
 "
     );
     let _ = writeln!(

@@ -1,25 +1,33 @@
 //! `cargo xtask engines` (part of `cargo xtask test`): the engines' own loaders read a bake.
-//! Bakes `fixtures/sunrise.exr` four ways into `target/engine-check/` (default; bevy, with
-//! and without zstd; filament into a directory named `sunrise`, as `cmgen --deploy` names its
+//! Bakes `fixtures/sunrise.exr` six ways into `target/engine-check/` (default; bevy, with
+//! and without zstd, and as B10G11R11 and BC6H; filament into a directory named `sunrise`, as `cmgen --deploy` names its
 //! files), then runs
 //! - `engines/bevy-check` (a crate on `bevy_image` with `ktx2` + `zstd_rust`): Bevy's KTX2
-//!   loader on every file of the bevy bake;
+//!   loader on every file of the bevy bakes (RGB9E5, B10G11R11 and BC6H, each with zstd);
 //! - `engines/node/check.mjs` (npm `filament`, `ktx-parse`, `zstddec`, installed into
 //!   `target/node-engines`): Filament's `Ktx1Bundle` on every KTX1 file, and every zstd level
 //!   inflated by an independent decoder.
 
 use crate::root;
-use iblbake::{Bake, Profile};
+use iblbake::{Bake, Precision, Profile};
 use std::path::Path;
 use std::process::Command;
 
-fn bake(out: &Path, profile: Profile, zstd: Option<Option<i32>>) -> Result<(), String> {
+fn bake(
+    out: &Path,
+    profile: Profile,
+    zstd: Option<Option<i32>>,
+    precision: Option<Precision>,
+) -> Result<(), String> {
     let mut b = Bake::new(root().join("fixtures/sunrise.exr"))
         .out_dir(out)
         .profile(profile)
         .force(true);
     if let Some(z) = zstd {
         b = b.zstd(z);
+    }
+    if let Some(p) = precision {
+        b = b.precision(p);
     }
     b.run()
         .map(|_| ())
@@ -50,10 +58,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
         work.join("bevy-plain"),
         work.join("sunrise"),
     );
-    bake(&default, Profile::Default, None)?;
-    bake(&bevy, Profile::Bevy, None)?;
-    bake(&plain, Profile::Bevy, Some(None))?;
-    bake(&filament, Profile::Filament, None)?;
+    let (packed, blocks) = (work.join("bevy-b10g11r11"), work.join("bevy-bc6h"));
+    bake(&default, Profile::Default, None, None)?;
+    bake(&bevy, Profile::Bevy, None, None)?;
+    bake(&plain, Profile::Bevy, Some(None), None)?;
+    bake(&packed, Profile::Bevy, None, Some(Precision::B10g11r11))?;
+    bake(&blocks, Profile::Bevy, None, Some(Precision::Bc6h))?;
+    bake(&filament, Profile::Filament, None, None)?;
 
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     run_step(
@@ -62,8 +73,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .args(["run", "--quiet", "--release", "--locked", "--manifest-path"])
             .arg(root().join("engines/bevy-check/Cargo.toml"))
             .arg("--")
-            .arg(&bevy)
             .arg(&default)
+            .args([&bevy, &packed, &blocks])
             .env("CARGO_TARGET_DIR", root().join("target/bevy-check")),
     )?;
 
