@@ -239,6 +239,38 @@ fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>
     Ok(out)
 }
 
+/// Statistics of a KTX1 cube this crate wrote (Filament's files): level 0, or every level
+/// and face.
+fn ktx1_stats(path: &Path, bytes: &[u8], all_levels: bool) -> Result<Vec<ImageStats>> {
+    let bad = |r: String| Error::Decode {
+        path: path.to_path_buf(),
+        reason: r,
+    };
+    let k = crate::encode::ktx1::read(bytes).map_err(|e| bad(format!("bad KTX1: {e}")))?;
+    let label = path.display().to_string();
+    let faces = k.faces as usize;
+    let mut out = Vec::new();
+    for level in 0..if all_levels { k.levels.len() } else { 1 } {
+        let values = k.level_rgb(level).map_err(bad)?;
+        let n = (k.width as usize >> level).max(1);
+        if all_levels {
+            let per = values.len() / faces;
+            for f in 0..faces {
+                out.push(of_values(
+                    &format!("{label} level {level} face {f}"),
+                    n,
+                    n,
+                    &["R", "G", "B"],
+                    &values[f * per..(f + 1) * per],
+                ));
+            }
+        } else {
+            out.push(of_values(&label, n, n * faces, &["R", "G", "B"], &values));
+        }
+    }
+    Ok(out)
+}
+
 /// Statistics of the file at `path` (level 0 only unless `all_levels`; then every level and
 /// every cube face separately).
 pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
@@ -258,6 +290,8 @@ pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
         )
     } else if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         exr_stats(path, &bytes)
+    } else if bytes.starts_with(&crate::encode::ktx1::IDENTIFIER) {
+        ktx1_stats(path, &bytes, all_levels)
     } else {
         let env = crate::input::decode(path, &bytes)?;
         let flat: Vec<f32> = env.pixels.iter().flatten().copied().collect();

@@ -380,3 +380,50 @@ fn info_describes_several_files_with_format_names_ktx1_supercompression_and_key_
     }
     assert!(!text.contains("Some("), "{text}");
 }
+
+#[test]
+fn stats_read_packed_zstd_and_ktx1_files_as_the_float_bake_within_their_rounding() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (float, bevy, fil) = (
+        tmp.path().join("f32"),
+        tmp.path().join("b"),
+        tmp.path().join("fil"),
+    );
+    let products = Products::SKYBOX | Products::SPECULAR;
+    small(Profile::Default)
+        .products(products)
+        .precision(Precision::Float32)
+        .out_dir(&float)
+        .run()
+        .unwrap();
+    small(Profile::Bevy)
+        .products(products)
+        .precision(Precision::B10g11r11)
+        .out_dir(&bevy)
+        .run()
+        .unwrap();
+    small(Profile::Filament)
+        .products(products)
+        .out_dir(&fil)
+        .run()
+        .unwrap();
+    let mean = |p: &Path| {
+        let s = &iblbake::stats::of_file(p, false).unwrap()[0];
+        [0, 1, 2].map(|c| s.channels[c].avg)
+    };
+    let want = mean(&float.join("skybox.ktx2"));
+    // A reorientation moves texels, not their mean; B10G11R11 rounds each by at most 2^-6.
+    for p in [
+        bevy.join("interior_skybox_b10g11r11_zstd.ktx2"),
+        fil.join("fil_skybox.ktx"),
+    ] {
+        let got = mean(&p);
+        for c in 0..3 {
+            assert!(
+                (got[c] - want[c]).abs() <= 2f64.powi(-6) * want[c],
+                "{}: {got:?} vs {want:?}",
+                p.display()
+            );
+        }
+    }
+}
