@@ -71,8 +71,9 @@ pub struct Options {
     pub irradiance_source_size: usize,
     /// LUT width and height.
     pub lut_size: usize,
-    /// Samples per LUT texel.
-    pub lut_samples: u32,
+    /// Samples per LUT texel of the sampled estimator (`None`: the deterministic quadrature,
+    /// the default; see `products::lut::Quadrature`).
+    pub lut_samples: Option<u32>,
     /// The LUT's geometry term.
     pub geometry: GeometryTerm,
     /// NaN/Inf input policy.
@@ -120,7 +121,7 @@ impl Default for Options {
             irradiance_size: 32,
             irradiance_source_size: irradiance::SOURCE_SIZE,
             lut_size: 128,
-            lut_samples: 512,
+            lut_samples: None,
             geometry: GeometryTerm::SmithGgxCorrelated,
             nonfinite: NonFinitePolicy::Refuse,
             latlong: false,
@@ -171,7 +172,7 @@ impl Options {
         if self.lut_size == 0 || self.lut_size > 4096 {
             return bad(format!("--lut-size {} is outside 1..=4096", self.lut_size));
         }
-        if self.lut_samples == 0 {
+        if self.lut_samples == Some(0) {
             return bad("--lut-samples must be at least 1".into());
         }
         for (name, v) in [("specular", self.specular_size), ("sheen", self.sheen_size)] {
@@ -637,17 +638,15 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     let mut lut_out = None;
     if p.contains(Products::BRDF_LUT) && !reference {
         let t = Instant::now();
-        let mut l = lut::bake(
-            opts.lut_size,
-            opts.lut_size,
-            opts.lut_samples,
-            opts.geometry,
-        );
+        let mut l = match opts.lut_samples {
+            None => lut::bake_quadrature(opts.lut_size, opts.lut_size, opts.geometry),
+            Some(n) => lut::bake(opts.lut_size, opts.lut_size, n, opts.geometry),
+        };
         if p.contains(Products::SHEEN) {
             l.sheen = Some(lut::sheen_albedo(
                 opts.lut_size,
                 opts.lut_size,
-                opts.lut_samples,
+                opts.lut_samples.unwrap_or(lut::SHEEN_SAMPLES),
             ));
         }
         lut_out = Some(l);

@@ -36,6 +36,7 @@ pub mod output;
 pub mod plan;
 pub mod products;
 pub mod profile;
+pub mod quadrature;
 pub mod reference;
 pub mod sampling;
 #[cfg(feature = "scene")]

@@ -92,9 +92,10 @@ enum Command {
         /// BRDF LUT size.
         #[arg(long, default_value_t = 128)]
         lut_size: usize,
-        /// Samples per LUT texel.
-        #[arg(long, default_value_t = 512)]
-        lut_samples: u32,
+        /// Samples per LUT texel of the sampled estimator (default: the deterministic
+        /// quadrature, more exact and faster).
+        #[arg(long)]
+        lut_samples: Option<u32>,
         /// Geometry term of the LUT.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
         geometry: GeometryTerm,
@@ -163,9 +164,9 @@ enum Command {
         /// Width and height.
         #[arg(long, default_value_t = 128)]
         size: usize,
-        /// Samples per texel.
-        #[arg(long, default_value_t = 512)]
-        samples: u32,
+        /// Samples per texel of the sampled estimator (default: the deterministic quadrature).
+        #[arg(long)]
+        samples: Option<u32>,
         /// Geometry term.
         #[arg(long, value_enum, default_value = "smith-ggx-correlated")]
         geometry: GeometryTerm,
@@ -342,7 +343,13 @@ fn run(cmd: Command) -> Result<(), String> {
             precision,
             emit,
         } => {
-            let lut = iblbake::products::lut::bake(size, size, samples, geometry);
+            if samples == Some(0) {
+                return Err("invalid option: --samples must be at least 1".into());
+            }
+            let lut = match samples {
+                None => iblbake::products::lut::bake_quadrature(size, size, geometry),
+                Some(n) => iblbake::products::lut::bake(size, size, n, geometry),
+            };
             let bytes = if let Some(lang) = emit {
                 iblbake::encode::code::lut(&lut, samples, geometry, lang).into_bytes()
             } else if out.extension().is_some_and(|e| e == "exr") {
@@ -362,8 +369,9 @@ fn run(cmd: Command) -> Result<(), String> {
                 output::Staging::new(dir.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
             st.add(name, &bytes).map_err(|e| e.to_string())?;
             st.commit().map_err(|e| e.to_string())?;
+            let method = samples.map_or("quadrature".to_string(), |n| format!("{n} samples"));
             println!(
-                "wrote {} ({size}x{size}, {samples} samples, {})",
+                "wrote {} ({size}x{size}, {method}, {})",
                 out.display(),
                 geometry.name()
             );

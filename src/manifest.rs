@@ -231,8 +231,10 @@ pub struct LutInfo {
     pub width: usize,
     /// Height (roughness axis).
     pub height: usize,
-    /// Samples per texel.
-    pub samples: u32,
+    /// Samples per texel of the sampled estimator (`null`: the quadrature).
+    pub samples: Option<u32>,
+    /// How the LUT was computed.
+    pub method: &'static str,
     /// Geometry term name.
     pub geometry_term: &'static str,
     /// Channels in order.

@@ -524,6 +524,13 @@ pub fn write(
             width: lut.width,
             height: lut.height,
             samples: opts.lut_samples,
+            method: match (opts.quality, opts.lut_samples) {
+                (crate::Quality::Reference, _) => {
+                    "reference: tensor quadrature in half-vector space (iblbake::reference)"
+                }
+                (_, None) => crate::products::lut::QUADRATURE_METHOD,
+                (_, Some(_)) => "Hammersley samples of GGX visible normals",
+            },
             geometry_term: opts.geometry.name(),
             channels: if lut.sheen.is_some() {
                 vec!["A", "B", "charlie-sheen-albedo", "1 (unused)"]

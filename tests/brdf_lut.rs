@@ -66,3 +66,55 @@ fn lut_is_finite_bounded_and_energy_conserving() {
         );
     }
 }
+
+/// Texels of a 128x128 LUT spread over it, its four corners among them.
+fn spread_texels() -> Vec<(f64, f64)> {
+    let c = |i: usize| (i as f64 + 0.5) / 128.0;
+    (0..40)
+        .map(|i| (c(i * 37 % 128), c(i * 91 % 128)))
+        .chain([
+            (c(0), c(0)),
+            (c(0), c(127)),
+            (c(127), c(0)),
+            (c(127), c(127)),
+        ])
+        .collect()
+}
+
+#[test]
+fn quadrature_lut_is_within_1e_minus_4_of_the_reference_on_every_texel_tried() {
+    use iblbake::products::lut::{Quadrature, QUADRATURE_NODES};
+    let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
+    let mut worst = 0.0f64;
+    for g in [SmithGgxCorrelated, SchlickGgx] {
+        for (nv, r) in spread_texels() {
+            // A fine reference grid: at 384 cells the reference itself is ~8e-5 off at
+            // grazing n.v and r near 1.
+            let want = iblbake::reference::lut_texel(nv, r, g, 768);
+            let got = q.integrate(nv, r, g);
+            for c in 0..2 {
+                let e = (got[c] as f32 as f64 - want[c]).abs();
+                assert!(e <= 1e-4, "{g:?} n.v {nv} r {r}: {got:?} vs {want:?}");
+                worst = worst.max(e);
+            }
+        }
+    }
+    eprintln!("quadrature vs reference: worst {worst:.2e}");
+}
+
+#[test]
+fn quadrature_lut_matches_published_values_and_conserves_energy() {
+    let lut = iblbake::products::lut::bake_quadrature(64, 64, SmithGgxCorrelated);
+    for t in &lut.data {
+        assert!(
+            t[0] >= 0.0 && t[1] >= 0.0 && t[0] + t[1] <= 1.0 + 1e-6,
+            "{t:?}"
+        );
+    }
+    let q = iblbake::products::lut::Quadrature::new(16, 8);
+    let [a, b] = q.integrate(0.5, 0.5, SmithGgxCorrelated);
+    assert!(
+        (a - 0.8349).abs() < 1e-4 && (b - 0.0223).abs() < 1e-4,
+        "({a}, {b})"
+    );
+}

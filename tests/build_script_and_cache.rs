@@ -62,7 +62,7 @@ fn any_change_of_key_rebakes() {
         .unwrap();
     // Another option.
     let o = Options {
-        lut_samples: 128,
+        lut_samples: Some(128),
         ..small()
     };
     assert!(

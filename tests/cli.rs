@@ -161,7 +161,8 @@ fn lut_emit_c_compiles_and_holds_the_baked_values() {
         String::from_utf8_lossy(&cc.stderr)
     );
     let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
-    let want = iblbake::products::lut::bake(8, 8, 512, iblbake::GeometryTerm::SmithGgxCorrelated);
+    let want =
+        iblbake::products::lut::bake_quadrature(8, 8, iblbake::GeometryTerm::SmithGgxCorrelated);
     let t = want.data[3 * 8 + 5];
     let parts: Vec<&str> = out.split_whitespace().collect();
     assert_eq!(&parts[..2], ["8", "8"]);

@@ -13,7 +13,7 @@ fn small(format: OutputFormat, precision: Precision) -> Options {
         size: 32,
         irradiance_size: 8,
         lut_size: 16,
-        lut_samples: 64,
+        lut_samples: Some(64),
         ..Options::default()
     }
 }

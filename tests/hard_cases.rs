@@ -12,7 +12,7 @@ fn opts(products: Products, size: usize) -> Options {
         size,
         irradiance_size: 8,
         lut_size: 16,
-        lut_samples: 64,
+        lut_samples: Some(64),
         ..Options::default()
     }
 }

@@ -17,8 +17,8 @@ fn main() {
         .unwrap_or_else(|e| panic!("{e}"));
     println!("cargo:warning=iblbake: {}", if baked.cached { "cached" } else { "baked" });
     std::fs::copy(out.join("ibl/sh9.rs"), out.join("sh9.rs")).expect("sh9.rs written");
-    let table = lut::bake(16, 16, 256, GeometryTerm::SmithGgxCorrelated);
-    let src = code::lut(&table, 256, GeometryTerm::SmithGgxCorrelated, code::Language::Rust);
+    let table = lut::bake_quadrature(16, 16, GeometryTerm::SmithGgxCorrelated);
+    let src = code::lut(&table, None, GeometryTerm::SmithGgxCorrelated, code::Language::Rust);
     std::fs::write(out.join("brdf_lut.rs"), src).expect("OUT_DIR is writable");
     println!("cargo:rerun-if-changed=build.rs");
 }

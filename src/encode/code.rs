@@ -15,14 +15,24 @@ pub enum Language {
     C,
 }
 
-fn header(lut: &Lut, samples: u32, g: GeometryTerm, comment: &str) -> String {
+fn header(lut: &Lut, samples: Option<u32>, g: GeometryTerm, comment: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "{comment} BRDF LUT baked by iblbake {}: split sum, second half.",
         env!("CARGO_PKG_VERSION")
     );
-    let _ = writeln!(s, "{comment} {} x {} texels of [A, B], row-major, row 0 first; {samples} samples a texel; geometry term {}.", lut.width, lut.height, g.name());
+    let method = match samples {
+        Some(n) => format!("{n} samples a texel"),
+        None => "Gauss-Legendre quadrature".to_string(),
+    };
+    let _ = writeln!(
+        s,
+        "{comment} {} x {} texels of [A, B], row-major, row 0 first; {method}; geometry term {}.",
+        lut.width,
+        lut.height,
+        g.name()
+    );
     let _ = writeln!(s, "{comment} Column i: n.v = (i + 0.5) / W. Row j: perceptual roughness r = (j + 0.5) / H, alpha = r^2.");
     let _ = writeln!(
         s,
@@ -32,7 +42,7 @@ fn header(lut: &Lut, samples: u32, g: GeometryTerm, comment: &str) -> String {
 }
 
 /// The LUT as source code in `lang`.
-pub fn lut(lut: &Lut, samples: u32, g: GeometryTerm, lang: Language) -> String {
+pub fn lut(lut: &Lut, samples: Option<u32>, g: GeometryTerm, lang: Language) -> String {
     let mut s;
     match lang {
         Language::Rust => {

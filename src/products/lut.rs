@@ -103,6 +103,120 @@ pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64
     [a / samples as f64, b / samples as f64]
 }
 
+/// A deterministic quadrature for the split-sum integrals: Gauss-Legendre in the GGX
+/// half-vector CDF coordinate `xi = tan^2 θh / (alpha^2 + tan^2 θh)` (where `D n.h dω_h` is
+/// uniform) times the azimuth, with the `n.l > 0` boundary handled exactly. For
+/// `θh < π/4 - θv/2` every azimuth reflects `v` above the horizon; between that and
+/// `π/4 + θv/2` the valid azimuths are `|φ| < acos(c*(θh))`, `c* = (cos θv / (2 cos θh) -
+/// cos θv cos θh) / (sin θv sin θh)`; beyond, none. The middle band is mapped through a
+/// smoothstep so the square-root onsets at both ends do not slow Gauss-Legendre down.
+#[derive(Clone, Debug)]
+pub struct Quadrature {
+    full: Vec<(f64, f64)>,
+    band: Vec<(f64, f64)>,
+    azimuth_full: Vec<(f64, f64)>,
+    azimuth_band: Vec<(f64, f64)>,
+}
+
+impl Quadrature {
+    /// Rules of `polar` nodes in the half-vector angle and `azimuth` nodes in φ, for both the
+    /// all-azimuths part and the band.
+    pub fn new(polar: usize, azimuth: usize) -> Self {
+        let polar = crate::quadrature::gauss_legendre(polar.max(1));
+        let azimuth = crate::quadrature::gauss_legendre(azimuth.max(1));
+        Quadrature {
+            full: polar.clone(),
+            band: polar,
+            azimuth_full: azimuth.clone(),
+            azimuth_band: azimuth,
+        }
+    }
+
+    /// Integrand evaluations per texel.
+    pub fn evaluations(&self) -> usize {
+        self.full.len() * self.azimuth_full.len() + self.band.len() * self.azimuth_band.len()
+    }
+
+    /// `(A, B)` at one `n.v` and perceptual roughness.
+    pub fn integrate(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
+        use std::f64::consts::{FRAC_PI_4, PI};
+        let nv = nv.clamp(1e-6, 1.0);
+        let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
+        let a2 = alpha * alpha;
+        let sv = (1.0 - nv * nv).max(0.0).sqrt();
+        let theta_v = sv.atan2(nv);
+        let xi_of = |t: f64| {
+            let (s, c) = t.sin_cos();
+            s * s / (a2 * c * c + s * s)
+        };
+        let (xi1, xi2) = (
+            xi_of(FRAC_PI_4 - 0.5 * theta_v),
+            xi_of(FRAC_PI_4 + 0.5 * theta_v),
+        );
+        // (f_s / F) n.l / pdf and its Fresnel split at half vector (θh from xi, φ).
+        let weight = |cos_h: f64, sin_h: f64, phi: f64| -> [f64; 2] {
+            let vh = sv * sin_h * phi.cos() + nv * cos_h;
+            let nl = 2.0 * vh * cos_h - nv;
+            if vh <= 0.0 || nl <= 0.0 {
+                return [0.0, 0.0];
+            }
+            let g2 = match g {
+                GeometryTerm::SmithGgxCorrelated => {
+                    4.0 * nv * nl * brdf::v_smith_correlated(nv, nl, alpha)
+                }
+                GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha),
+            };
+            let w = g2 * vh / (nv * cos_h);
+            let fc = brdf::fresnel_weight(vh);
+            [(1.0 - fc) * w, fc * w]
+        };
+        let half_angle = |xi: f64| {
+            // cos^2 θh from xi: tan^2 = a2 xi / (1 - xi).
+            let cos2 = (1.0 - xi) / (1.0 - xi + a2 * xi);
+            (cos2.sqrt(), (1.0 - cos2).max(0.0).sqrt())
+        };
+        let (mut a, mut b) = (0.0, 0.0);
+        // Every azimuth valid: the mean over φ in [0, π] (the integrand is even in φ).
+        for &(x, wx) in &self.full {
+            let (ch, sh) = half_angle(x * xi1);
+            for &(p, wp) in &self.azimuth_full {
+                let [fa, fb] = weight(ch, sh, p * PI);
+                a += wx * wp * xi1 * fa;
+                b += wx * wp * xi1 * fb;
+            }
+        }
+        // The band: xi = xi1 + (xi2 - xi1) (3 s^2 - 2 s^3), φ in [0, φ*].
+        if xi2 > xi1 {
+            for &(s, ws) in &self.band {
+                // Smoothstep for the square-root onset at xi1, then a fourth power towards
+                // xi2, where at grazing n.v the weight peaks over 1 - xi ~ n.v^2.
+                let step = s * s * (3.0 - 2.0 * s);
+                let xi = xi1 + (xi2 - xi1) * (1.0 - (1.0 - step).powi(4));
+                let dxi = (xi2 - xi1) * 4.0 * (1.0 - step).powi(3) * 6.0 * s * (1.0 - s);
+                let (ch, sh) = half_angle(xi);
+                let c_star = if sv * sh > 0.0 {
+                    (nv / (2.0 * ch) - nv * ch) / (sv * sh)
+                } else {
+                    -1.0
+                };
+                let phi_max = c_star.clamp(-1.0, 1.0).acos();
+                // n.l falls to 0 at φ*, and G2 with it over a range of n.l about n.v: nodes
+                // graded towards φ* (φ = φ* (1 - (1 - t)^3)) resolve that at grazing n.v.
+                for &(t, wp) in &self.azimuth_band {
+                    let u = 1.0 - t;
+                    let phi = phi_max * (1.0 - u * u * u);
+                    let dphi = phi_max * 3.0 * u * u;
+                    let [fa, fb] = weight(ch, sh, phi);
+                    let w = ws * wp * dxi * dphi / PI;
+                    a += w * fa;
+                    b += w * fb;
+                }
+            }
+        }
+        [a, b]
+    }
+}
+
 /// Bakes the whole LUT without the sheen channel (rows in parallel; the result does not
 /// depend on the thread count).
 pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
@@ -121,6 +235,36 @@ pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
         sheen: None,
     }
 }
+
+/// Gauss-Legendre nodes of the default LUT quadrature: in the half-vector angle and in the
+/// azimuth, for each of its two parts (256 integrand evaluations a texel).
+pub const QUADRATURE_NODES: (usize, usize) = (16, 8);
+
+/// How bake.json names the default LUT method.
+pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 16-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, then the band up to π/4 + θv/2 mapped through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary), f64";
+
+/// Bakes the whole LUT without the sheen channel by the deterministic [`Quadrature`] (rows
+/// in parallel; the result does not depend on the thread count).
+pub fn bake_quadrature(width: usize, height: usize, g: GeometryTerm) -> Lut {
+    let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
+    let data = (0..width * height)
+        .into_par_iter()
+        .map(|i| {
+            let nv = ((i % width) as f64 + 0.5) / width as f64;
+            let r = ((i / width) as f64 + 0.5) / height as f64;
+            q.integrate(nv, r, g).map(|x| x as f32)
+        })
+        .collect();
+    Lut {
+        width,
+        height,
+        data,
+        sheen: None,
+    }
+}
+
+/// Samples per texel of the sheen channel when the LUT itself is not sampled.
+pub const SHEEN_SAMPLES: u32 = 512;
 
 /// The sheen channel of a `width x height` LUT, `samples` per texel.
 pub fn sheen_albedo(width: usize, height: usize, samples: u32) -> Vec<f32> {

@@ -459,7 +459,28 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 lut_curve.push((ms, err));
             }
         }
+        // The default: the deterministic quadrature.
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..runs {
+            let (s, l) = time(|| {
+                iblbake::products::lut::bake_quadrature(
+                    size,
+                    size,
+                    iblbake::GeometryTerm::SmithGgxCorrelated,
+                )
+            });
+            times.push(1e3 * s);
+            last = Some(l);
+        }
+        let err = compare_luts(&last.ok_or("no lut")?, &lut_ref);
+        let _ = writeln!(
+            md,
+            "| {size} | quadrature (default) | {:.1} | {err:.2e} |",
+            median(times)
+        );
     }
+    let _ = writeln!(md, "\nThe reference's own error at this grid is up to ~8e-5 at grazing n.v and r near 1 (it converges towards the quadrature as its grid refines: `tests/brdf_lut.rs` compares against a 768-cell grid).");
     let _ = writeln!(md);
     let _ = writeln!(md, "![error vs time](accuracy.svg)\n");
     md.push_str(&crate::formats::marked_section()?);
