@@ -7,14 +7,16 @@
 //    orientation, C(s) = L(s.z, s.y, -s.x);
 //  - every zstd-supercompressed KTX2 (a `--profile bevy` bake) is parsed by `ktx-parse` and
 //    inflated by `zstddec`, and must equal, byte for byte, the same bake written without zstd.
-// Usage: node check.mjs FILAMENT_DIR DEFAULT_DIR BEVY_ZSTD_DIR BEVY_PLAIN_DIR
+//  - every KTX2 of the other bevy bakes (B10G11R11, BC6H, each with zstd) is parsed by
+//    `ktx-parse`, and every level inflates to the size its format and extent make.
+// Usage: node check.mjs FILAMENT_DIR DEFAULT_DIR BEVY_ZSTD_DIR BEVY_PLAIN_DIR [BEVY_DIR...]
 import fs from "node:fs";
 import path from "node:path";
 import { createRequire } from "node:module";
 import { read as readKtx2 } from "ktx-parse";
 import { ZSTDDecoder } from "zstddec";
 
-const [filamentDir, defaultDir, bevyZstdDir, bevyPlainDir] = process.argv.slice(2);
+const [filamentDir, defaultDir, bevyZstdDir, bevyPlainDir, ...otherBevyDirs] = process.argv.slice(2);
 let passed = 0, failed = 0;
 const check = (ok, what) => { if (ok) passed++; else { failed++; console.log("FAILED: " + what); } };
 
@@ -173,6 +175,27 @@ for (const name of fs.readdirSync(bevyZstdDir).filter((f) => f.endsWith(".ktx2")
   });
   check(ok, `${name}: inflated levels equal ${plainName}`);
   console.log(`${name}: ${k.levels.length} zstd levels inflate to ${plainName} byte for byte (${(raw / packed).toFixed(2)}x)`);
+}
+
+// Level sizes from the VkFormat and extent alone (KTX 2.0: levels inflate to exactly this).
+const VK = { 122: ["B10G11R11_UFLOAT_PACK32", 4, 1], 123: ["E5B9G9R9_UFLOAT_PACK32", 4, 1], 143: ["BC6H_UFLOAT_BLOCK", 16, 4], 97: ["R16G16B16A16_SFLOAT", 8, 1] };
+for (const dir of otherBevyDirs) {
+  for (const name of fs.readdirSync(dir).filter((f) => f.endsWith(".ktx2") && !f.startsWith("brdf")).sort()) {
+    const k = readKtx2(new Uint8Array(fs.readFileSync(path.join(dir, name))));
+    const vk = VK[k.vkFormat];
+    check(vk !== undefined && k.faceCount === 6 && k.supercompressionScheme === 2, `${name}: vkFormat ${k.vkFormat}, ${k.faceCount} faces, scheme ${k.supercompressionScheme}`);
+    if (!vk) continue;
+    const [fmt, bytes, block] = vk;
+    let ok = true;
+    k.levels.forEach((l, i) => {
+      const n = Math.max(1, k.pixelWidth >> i), blocks = Math.ceil(n / block);
+      const want = blocks * blocks * bytes * 6;
+      const inflated = zstd.decode(l.levelData, l.uncompressedByteLength);
+      ok = ok && inflated.length === want && l.uncompressedByteLength === want;
+    });
+    check(ok, `${name}: every level inflates to its ${fmt} size`);
+    console.log(`${name}: ktx-parse reads ${fmt}, ${k.levels.length} zstd levels inflate to their ${fmt} sizes`);
+  }
 }
 
 console.log(`engine-check: ${passed} passed, ${failed} failed`);

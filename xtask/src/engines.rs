@@ -96,7 +96,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         "Filament's Ktx1Bundle and ktx-parse + zstddec (engines/node/check.mjs)",
         Command::new("node")
             .arg("check.mjs")
-            .args([&filament, &default, &bevy, &plain])
+            .args([&filament, &default, &bevy, &plain, &packed, &blocks])
             .current_dir(&node),
     )
 }
