@@ -153,20 +153,9 @@ fn stage_cube(
                 .collect();
             &oriented
         };
-        let data = encode::cube_levels_rgba(written);
         let (bytes, c, container, fmt) = match target.container {
             Container::Ktx2 => {
-                let (bytes, c) = encode::ktx2::encode(
-                    &ImageData {
-                        width: chain[0].size,
-                        height: chain[0].size,
-                        faces: 6,
-                        channels: 4,
-                        levels: &data,
-                    },
-                    precision,
-                    opts.zstd,
-                )?;
+                let (bytes, c) = encode::ktx2::encode_cube_chain(written, precision, opts.zstd)?;
                 let mut fmt = encode::ktx2::format_name(Some(encode::ktx2::format(4, precision)));
                 if let Some(z) = opts.zstd {
                     fmt.push_str(&format!(", zstd level {z}"));
@@ -176,7 +165,7 @@ fn stage_cube(
             Container::Ktx1 => {
                 let (bytes, c) = encode::ktx1::encode_cube(
                     chain[0].size,
-                    &data,
+                    &encode::cube_levels_rgba(written),
                     precision,
                     &target
                         .key_values

@@ -213,6 +213,27 @@ pub fn encode(
     Ok((out, clamped))
 }
 
+/// Encodes a cube chain (finest first) as a KTX2 cubemap at `precision`, each level
+/// zstd-compressed at `zstd` when given; returns the bytes and the clamp count.
+pub fn encode_cube_chain(
+    chain: &[crate::cube::Cube],
+    precision: Precision,
+    zstd: Option<i32>,
+) -> Result<(Vec<u8>, u64)> {
+    let data = super::cube_levels_rgba(chain);
+    encode(
+        &ImageData {
+            width: chain[0].size,
+            height: chain[0].size,
+            faces: 6,
+            channels: 4,
+            levels: &data,
+        },
+        precision,
+        zstd,
+    )
+}
+
 /// The texels of every level of a KTX2 file this crate wrote (inflated if supercompressed),
 /// finest first, as floats; with the precision and channel count they were stored at.
 pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f32>>), String> {

@@ -217,15 +217,16 @@ impl Quadrature {
     }
 }
 
-/// Bakes the whole LUT without the sheen channel (rows in parallel; the result does not
-/// depend on the thread count).
-pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
+/// A `width x height` LUT (no sheen channel) whose texel at `(n.v, r)` is `f(n.v, r)`, at the
+/// texel centres CONVENTIONS.md gives (in parallel; the result does not depend on the thread
+/// count).
+fn lut_of(width: usize, height: usize, f: impl Fn(f64, f64) -> [f64; 2] + Sync) -> Lut {
     let data = (0..width * height)
         .into_par_iter()
         .map(|i| {
             let nv = ((i % width) as f64 + 0.5) / width as f64;
             let r = ((i / width) as f64 + 0.5) / height as f64;
-            integrate(nv, r, samples, g).map(|x| x as f32)
+            f(nv, r).map(|x| x as f32)
         })
         .collect();
     Lut {
@@ -236,6 +237,12 @@ pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
     }
 }
 
+/// Bakes the whole LUT without the sheen channel by the sampled estimator, `samples` per
+/// texel.
+pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
+    lut_of(width, height, |nv, r| integrate(nv, r, samples, g))
+}
+
 /// Gauss-Legendre nodes of the default LUT quadrature: in the half-vector angle and in the
 /// azimuth, for each of its two parts (256 integrand evaluations a texel).
 pub const QUADRATURE_NODES: (usize, usize) = (16, 8);
@@ -243,24 +250,10 @@ pub const QUADRATURE_NODES: (usize, usize) = (16, 8);
 /// How bake.json names the default LUT method.
 pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 16-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, then the band up to π/4 + θv/2 mapped through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary), f64";
 
-/// Bakes the whole LUT without the sheen channel by the deterministic [`Quadrature`] (rows
-/// in parallel; the result does not depend on the thread count).
+/// Bakes the whole LUT without the sheen channel by the deterministic [`Quadrature`].
 pub fn bake_quadrature(width: usize, height: usize, g: GeometryTerm) -> Lut {
     let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
-    let data = (0..width * height)
-        .into_par_iter()
-        .map(|i| {
-            let nv = ((i % width) as f64 + 0.5) / width as f64;
-            let r = ((i / width) as f64 + 0.5) / height as f64;
-            q.integrate(nv, r, g).map(|x| x as f32)
-        })
-        .collect();
-    Lut {
-        width,
-        height,
-        data,
-        sheen: None,
-    }
+    lut_of(width, height, |nv, r| q.integrate(nv, r, g))
 }
 
 /// Samples per texel of the sheen channel when the LUT itself is not sampled.
