@@ -111,7 +111,7 @@ fn quadrature_lut_matches_published_values_and_conserves_energy() {
             "{t:?}"
         );
     }
-    let q = iblbake::products::lut::Quadrature::new(16, 8);
+    let q = iblbake::products::lut::Quadrature::new(20, 8);
     let [a, b] = q.integrate(0.5, 0.5, SmithGgxCorrelated);
     assert!(
         (a - 0.8349).abs() < 1e-4 && (b - 0.0223).abs() < 1e-4,

@@ -177,12 +177,16 @@ impl Quadrature {
         };
         let (mut a, mut b) = (0.0, 0.0);
         // Every azimuth valid: the mean over φ in [0, π] (the integrand is even in φ).
+        // Towards xi1 the reflection at φ = π reaches the horizon and G2 falls to 0 over a
+        // range of n.l about alpha: nodes graded towards xi1 (xi = xi1 (1 - (1 - x)^3)).
         for &(x, wx) in &self.full {
-            let (ch, sh) = half_angle(x * xi1);
+            let u = 1.0 - x;
+            let (xi, dxi) = (xi1 * (1.0 - u * u * u), xi1 * 3.0 * u * u);
+            let (ch, sh) = half_angle(xi);
             for &(p, wp) in &self.azimuth_full {
                 let [fa, fb] = weight(ch, sh, p * PI);
-                a += wx * wp * xi1 * fa;
-                b += wx * wp * xi1 * fb;
+                a += wx * wp * dxi * fa;
+                b += wx * wp * dxi * fb;
             }
         }
         // The band: xi = xi1 + (xi2 - xi1) (3 s^2 - 2 s^3), φ in [0, φ*].
@@ -244,11 +248,12 @@ pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
 }
 
 /// Gauss-Legendre nodes of the default LUT quadrature: in the half-vector angle and in the
-/// azimuth, for each of its two parts (256 integrand evaluations a texel).
-pub const QUADRATURE_NODES: (usize, usize) = (16, 8);
+/// azimuth, for each of its two parts (320 integrand evaluations a texel). Over every texel
+/// of a 128x128 LUT they stay within 3e-5 of a 64 x 48 rule.
+pub const QUADRATURE_NODES: (usize, usize) = (20, 8);
 
 /// How bake.json names the default LUT method.
-pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 16-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, then the band up to π/4 + θv/2 mapped through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary), f64";
+pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 20-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, nodes graded towards it; then the band up to π/4 + θv/2 through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary), f64";
 
 /// Bakes the whole LUT without the sheen channel by the deterministic [`Quadrature`].
 pub fn bake_quadrature(width: usize, height: usize, g: GeometryTerm) -> Lut {
