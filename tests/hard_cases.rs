@@ -185,14 +185,16 @@ fn roughness_zero_level_is_the_resampled_source_exactly() {
 
 #[test]
 fn lut_extremes_stay_finite_bounded_and_energy_conserving() {
-    use iblbake::products::lut::integrate;
+    use iblbake::products::lut::{integrate, Quadrature, QUADRATURE_NODES};
+    let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
     for g in [
         iblbake::GeometryTerm::SmithGgxCorrelated,
         iblbake::GeometryTerm::SchlickGgx,
     ] {
         for nv in [0.0, 1e-6, 1e-3, 0.5, 1.0] {
             for r in [0.0, 1e-4, 1e-2, 0.5, 1.0] {
-                let [a, b] = integrate(nv, r, 256, g);
+                // The sampled estimator and the default quadrature alike.
+                for [a, b] in [integrate(nv, r, 256, g), q.integrate(nv, r, g)] {
                 assert!(a.is_finite() && b.is_finite(), "{g:?} nv {nv} r {r}");
                 assert!(
                     (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b),
@@ -203,6 +205,7 @@ fn lut_extremes_stay_finite_bounded_and_energy_conserving() {
                     "{g:?} nv {nv} r {r}: A + B = {}",
                     a + b
                 );
+                }
             }
         }
     }
