@@ -195,16 +195,16 @@ fn lut_extremes_stay_finite_bounded_and_energy_conserving() {
             for r in [0.0, 1e-4, 1e-2, 0.5, 1.0] {
                 // The sampled estimator and the default quadrature alike.
                 for [a, b] in [integrate(nv, r, 256, g), q.integrate(nv, r, g)] {
-                assert!(a.is_finite() && b.is_finite(), "{g:?} nv {nv} r {r}");
-                assert!(
-                    (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b),
-                    "{g:?} {nv} {r}: {a} {b}"
-                );
-                assert!(
-                    a + b <= 1.0 + 1e-3,
-                    "{g:?} nv {nv} r {r}: A + B = {}",
-                    a + b
-                );
+                    assert!(a.is_finite() && b.is_finite(), "{g:?} nv {nv} r {r}");
+                    assert!(
+                        (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b),
+                        "{g:?} {nv} {r}: {a} {b}"
+                    );
+                    assert!(
+                        a + b <= 1.0 + 1e-3,
+                        "{g:?} nv {nv} r {r}: A + B = {}",
+                        a + b
+                    );
                 }
             }
         }
