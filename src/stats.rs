@@ -189,7 +189,9 @@ fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>
     let faces = h.face_count.max(1) as usize;
     // Every format this crate writes, inflated when supercompressed; the RGB-only packed and
     // block formats decode to RGBA with alpha 1 and are reported as RGB.
-    let (precision, channels, levels) = crate::encode::ktx2::decode(bytes).map_err(bad)?;
+    let wanted = if split == Split::First { 1 } else { usize::MAX };
+    let (precision, channels, levels) =
+        crate::encode::ktx2::decode_levels(bytes, wanted).map_err(bad)?;
     let rgb_only = !matches!(precision, Precision::Half | Precision::Float32);
     let names: Vec<&str> = match (channels, rgb_only) {
         (2, _) => vec!["R", "G"],

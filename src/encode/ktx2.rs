@@ -237,6 +237,14 @@ pub fn encode_cube_chain(
 /// The texels of every level of a KTX2 file this crate wrote (inflated if supercompressed),
 /// finest first, as floats; with the precision and channel count they were stored at.
 pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f32>>), String> {
+    decode_levels(bytes, usize::MAX)
+}
+
+/// [`decode`] of the `max_levels` finest levels only.
+pub fn decode_levels(
+    bytes: &[u8],
+    max_levels: usize,
+) -> std::result::Result<(Precision, usize, Vec<Vec<f32>>), String> {
     let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
     let h = r.header();
     let (precision, channels) = h
@@ -245,7 +253,7 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f3
         .ok_or_else(|| format!("unsupported KTX2 format {}", format_name(h.format)))?;
     let faces = h.face_count.max(1) as usize;
     let mut out = Vec::new();
-    for (k, level) in r.levels().enumerate() {
+    for (k, level) in r.levels().enumerate().take(max_levels) {
         let raw = match h.supercompression_scheme {
             None => level.data.to_vec(),
             Some(SupercompressionScheme::Zstandard) => {

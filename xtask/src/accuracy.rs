@@ -438,46 +438,32 @@ pub fn run(args: &[String]) -> Result<(), String> {
     for size in [32usize, 64, 128] {
         let lut_ref = reference::lut(size, size, iblbake::GeometryTerm::SmithGgxCorrelated, 256);
         for samples in [64u32, 128, 256, 512, 1024] {
-            let mut times = Vec::new();
-            let mut last = None;
-            for _ in 0..runs {
-                let (s, l) = time(|| {
-                    iblbake::products::lut::bake(
-                        size,
-                        size,
-                        samples,
-                        iblbake::GeometryTerm::SmithGgxCorrelated,
-                    )
-                });
-                times.push(1e3 * s);
-                last = Some(l);
-            }
-            let err = compare_luts(&last.ok_or("no lut")?, &lut_ref);
-            let ms = median(times);
+            let (ms, lut) = crate::median_ms(runs, || {
+                iblbake::products::lut::bake(
+                    size,
+                    size,
+                    samples,
+                    iblbake::GeometryTerm::SmithGgxCorrelated,
+                )
+            });
+            let err = compare_luts(&lut, &lut_ref);
             let _ = writeln!(md, "| {size} | {samples} | {ms:.1} | {err:.2e} |");
             if size == 128 {
                 lut_curve.push((ms, err));
             }
         }
         // The default: the deterministic quadrature.
-        let mut times = Vec::new();
-        let mut last = None;
-        for _ in 0..runs {
-            let (s, l) = time(|| {
-                iblbake::products::lut::bake_quadrature(
-                    size,
-                    size,
-                    iblbake::GeometryTerm::SmithGgxCorrelated,
-                )
-            });
-            times.push(1e3 * s);
-            last = Some(l);
-        }
-        let err = compare_luts(&last.ok_or("no lut")?, &lut_ref);
+        let (ms, lut) = crate::median_ms(runs, || {
+            iblbake::products::lut::bake_quadrature(
+                size,
+                size,
+                iblbake::GeometryTerm::SmithGgxCorrelated,
+            )
+        });
+        let err = compare_luts(&lut, &lut_ref);
         let _ = writeln!(
             md,
-            "| {size} | quadrature (default) | {:.1} | {err:.2e} |",
-            median(times)
+            "| {size} | quadrature (default) | {ms:.1} | {err:.2e} |"
         );
     }
     let _ = writeln!(md, "\nThe reference's own error at this grid is up to ~8e-5 at grazing n.v and r near 1 (it converges towards the quadrature as its grid refines: `tests/brdf_lut.rs` compares against a 768-cell grid).");

@@ -34,18 +34,6 @@ fn bake(
         .map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn run_step(what: &str, cmd: &mut Command) -> Result<(), String> {
-    println!("==> {what}");
-    let status = cmd
-        .status()
-        .map_err(|e| format!("{what}: cannot start: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!("{what} failed ({status})"))
-    }
-}
-
 pub fn run(args: &[String]) -> Result<(), String> {
     if !args.is_empty() {
         return Err("usage: cargo xtask engines".into());
@@ -67,7 +55,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     bake(&filament, Profile::Filament, None, None)?;
 
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    run_step(
+    crate::run_command(
         "Bevy's KTX2 loader (engines/bevy-check)",
         Command::new(&cargo)
             .args(["run", "--quiet", "--release", "--locked", "--manifest-path"])
@@ -85,14 +73,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .map_err(|e| format!("{f}: {e}"))?;
     }
     if !node.join("node_modules/filament/filament.wasm").exists() {
-        run_step(
+        crate::run_command(
             "npm install (filament, ktx-parse, zstddec)",
             Command::new("npm")
                 .args(["install", "--no-audit", "--no-fund", "--silent"])
                 .current_dir(&node),
         )?;
     }
-    run_step(
+    crate::run_command(
         "Filament's Ktx1Bundle and ktx-parse + zstddec (engines/node/check.mjs)",
         Command::new("node")
             .arg("check.mjs")

@@ -5,7 +5,7 @@
 //! every specular level, the bytes of the KTX2 files with and without zstd level 3, and the
 //! encode time (median of 3).
 
-use crate::{median, root, time};
+use crate::{median_ms, root};
 use iblbake::cube::Cube;
 use iblbake::encode::{self, Precision};
 use iblbake::{bake, input, metrics, NonFinitePolicy, Options};
@@ -117,19 +117,11 @@ fn section() -> Result<String, String> {
                 .map(|c| texel_relative_rms(&packed(c, p), c))
                 .fold(0.0f64, f64::max);
             let _ = write!(row, " {:.3} % |", 100.0 * per_texel);
-            let plain = encode_chain(sky, p, None).len() + encode_chain(spec, p, None).len();
+            // The timed encodes give the plain size too.
+            let (ms, plain) = median_ms(3, || {
+                encode_chain(sky, p, None).len() + encode_chain(spec, p, None).len()
+            });
             let z = encode_chain(sky, p, Some(3)).len() + encode_chain(spec, p, Some(3)).len();
-            let ms = median(
-                (0..3)
-                    .map(|_| {
-                        time(|| {
-                            encode_chain(sky, p, None);
-                            encode_chain(spec, p, None);
-                        })
-                        .0 * 1e3
-                    })
-                    .collect(),
-            );
             let _ = write!(
                 row,
                 " {plain} | {z} ({:.2}x) | {ms:.0} |",
@@ -186,16 +178,7 @@ Each level of sunrise.exr's default `specular.ktx2` (RGBA16F, {raw} bytes) compr
         }),
     ));
     for (name, enc) in &encoders {
-        let mut size = 0;
-        let ms = median(
-            (0..3)
-                .map(|_| {
-                    let (s, n) = time(|| levels.iter().map(|l| enc(l).len()).sum::<usize>());
-                    size = n;
-                    s * 1e3
-                })
-                .collect(),
-        );
+        let (ms, size) = median_ms(3, || levels.iter().map(|l| enc(l).len()).sum::<usize>());
         let _ = writeln!(
             doc,
             "| {name} | {size} | {:.2}x | {ms:.0} |",

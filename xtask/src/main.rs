@@ -41,6 +41,31 @@ fn main() {
     }
 }
 
+/// Runs `cmd`, announcing it as `what`; an error names `what` when it cannot start or fails.
+pub fn run_command(what: &str, cmd: &mut std::process::Command) -> Result<(), String> {
+    println!("==> {what}");
+    let status = cmd
+        .status()
+        .map_err(|e| format!("{what}: cannot start: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what} failed ({status})"))
+    }
+}
+
+/// The median wall time of `runs` calls of `f`, in ms, and the last result.
+pub fn median_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let (s, r) = time(&mut f);
+        times.push(1e3 * s);
+        last = Some(r);
+    }
+    (median(times), last.expect("at least one run"))
+}
+
 /// Median of a non-empty list.
 pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -7,17 +7,12 @@ use crate::root;
 use std::process::Command;
 
 fn step(name: &str, args: &[&str]) -> Result<(), String> {
-    println!("==> cargo {}", args.join(" "));
-    let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(args)
-        .current_dir(root())
-        .status()
-        .map_err(|e| format!("{name}: cannot run cargo: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!("{name} failed ({status})"))
-    }
+    crate::run_command(
+        name,
+        Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args(args)
+            .current_dir(root()),
+    )
 }
 
 pub fn run(args: &[String]) -> Result<(), String> {
