@@ -209,62 +209,70 @@ impl Cube {
 }
 
 /// A mip chain with a one-texel border copied from the neighbouring faces,
-/// so bilinear lookups are seamless across edges.
+/// so bilinear lookups are seamless across edges. All levels share one flat array.
 pub struct SeamlessChain {
-    levels: Vec<Padded>,
-}
-
-struct Padded {
-    size: usize,
-    /// RGB plus a pad lane, so a texel is one aligned 16-byte load.
+    /// Every level's padded faces, finest first: RGB plus a pad lane, one aligned load a texel.
     data: Vec<glam::Vec4>,
+    levels: Vec<PaddedLevel>,
 }
 
-impl Padded {
-    fn new(cube: &Cube) -> Self {
-        let n = cube.size;
-        let s = n + 2;
-        let mut data = vec![glam::Vec4::ZERO; FACES * s * s];
-        for face in 0..FACES {
-            for j in 0..s {
-                for i in 0..s {
-                    let inside = (1..=n).contains(&i) && (1..=n).contains(&j);
-                    let t = if inside {
-                        cube.texel(face, i - 1, j - 1)
-                    } else {
-                        // The virtual texel centre half a texel past the edge, looked up on the cube.
-                        let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
-                        cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
-                    };
-                    data[(face * s + j) * s + i] = Vec3::from_array(t).extend(0.0);
-                }
+/// Where one padded level lies in [`SeamlessChain`]'s array.
+#[derive(Clone, Copy, Debug)]
+pub struct PaddedLevel {
+    /// Face width in texels (without the border).
+    pub size: usize,
+    /// Row stride of a padded face (`size + 2`).
+    pub stride: usize,
+    /// Index of the level's first texel.
+    pub offset: usize,
+}
+
+impl PaddedLevel {
+    /// Index of the texel at padded coordinates `(x, y)` of `face`.
+    #[inline(always)]
+    pub fn index(&self, face: usize, x: usize, y: usize) -> usize {
+        self.offset + (face * self.stride + y) * self.stride + x
+    }
+}
+
+fn pad(cube: &Cube, data: &mut Vec<glam::Vec4>) {
+    let n = cube.size;
+    let s = n + 2;
+    for face in 0..FACES {
+        for j in 0..s {
+            for i in 0..s {
+                let inside = (1..=n).contains(&i) && (1..=n).contains(&j);
+                let t = if inside {
+                    cube.texel(face, i - 1, j - 1)
+                } else {
+                    // The virtual texel centre half a texel past the edge, looked up on the cube.
+                    let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
+                    cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
+                };
+                data.push(Vec3::from_array(t).extend(0.0));
             }
         }
-        Padded { size: n, data }
-    }
-
-    #[inline(always)]
-    fn bilinear(&self, face: usize, sc: f32, tc: f32) -> glam::Vec4 {
-        let n = self.size as f32;
-        let s = self.size + 2;
-        let fx = ((sc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
-        let fy = ((tc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
-        let (x0, y0) = (fx as usize, fy as usize);
-        let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
-        let base = (face * s + y0) * s + x0;
-        let d = &self.data;
-        let top = d[base].lerp(d[base + 1], ax);
-        let bottom = d[base + s].lerp(d[base + s + 1], ax);
-        top.lerp(bottom, ay)
     }
 }
 
 impl SeamlessChain {
     /// Prepares a chain (finest level first) for lookups.
     pub fn new(chain: &[Cube]) -> Self {
-        SeamlessChain {
-            levels: chain.iter().map(Padded::new).collect(),
-        }
+        let total: usize = chain.iter().map(|c| FACES * (c.size + 2).pow(2)).sum();
+        let mut data = Vec::with_capacity(total);
+        let levels = chain
+            .iter()
+            .map(|c| {
+                let offset = data.len();
+                pad(c, &mut data);
+                PaddedLevel {
+                    size: c.size,
+                    stride: c.size + 2,
+                    offset,
+                }
+            })
+            .collect();
+        SeamlessChain { data, levels }
     }
 
     /// Number of levels.
@@ -277,6 +285,32 @@ impl SeamlessChain {
         self.levels[0].size
     }
 
+    /// Where level `l` lies in [`SeamlessChain::texels`].
+    pub fn level(&self, l: usize) -> PaddedLevel {
+        self.levels[l]
+    }
+
+    /// Every padded texel of every level.
+    #[inline(always)]
+    pub fn texels(&self) -> &[glam::Vec4] {
+        &self.data
+    }
+
+    #[inline(always)]
+    fn bilinear(&self, l: usize, face: usize, sc: f32, tc: f32) -> glam::Vec4 {
+        let lv = self.levels[l];
+        let n = lv.size as f32;
+        let fx = ((sc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
+        let fy = ((tc + 1.0) * 0.5 * n + 0.5).clamp(0.0, n + 0.999);
+        let (x0, y0) = (fx as usize, fy as usize);
+        let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+        let base = lv.index(face, x0, y0);
+        let (d, s) = (&self.data, lv.stride);
+        let top = d[base].lerp(d[base + 1], ax);
+        let bottom = d[base + s].lerp(d[base + s + 1], ax);
+        top.lerp(bottom, ay)
+    }
+
     /// Trilinear lookup of direction `d` (non-zero) at fractional level `lod`.
     #[inline(always)]
     pub fn sample(&self, d: Vec3, lod: f32) -> Vec3 {
@@ -285,9 +319,9 @@ impl SeamlessChain {
         let lod = lod.clamp(0.0, max);
         let l0 = lod as usize;
         let t = lod - l0 as f32;
-        let a = self.levels[l0].bilinear(face, sc, tc);
+        let a = self.bilinear(l0, face, sc, tc);
         let v = if t > 0.0 {
-            a.lerp(self.levels[l0 + 1].bilinear(face, sc, tc), t)
+            a.lerp(self.bilinear(l0 + 1, face, sc, tc), t)
         } else {
             a
         };

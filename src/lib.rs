@@ -5,7 +5,7 @@
 //! Charlie sheen chain, irradiance, SH9, BRDF LUT) → [`encode`] (KTX2, EXR) → [`manifest`]
 //! (`bake.json`). With the `scene` feature (default), `scene` reads a glTF scene's materials
 //! and `plan` turns them into the options that bake only what the scene calls for.
-//! Math lives apart from I/O: [`equirect`], [`cube`], [`sampling`], [`brdf`], [`sh`], [`bright`].
+//! Math lives apart from I/O: [`equirect`], [`cube`], [`gather`], [`sampling`], [`brdf`], [`sh`], [`bright`].
 //!
 //! ```no_run
 //! use iblbake::{Bake, Products, Quality};
@@ -27,6 +27,7 @@ pub mod cube;
 pub mod encode;
 pub mod equirect;
 pub mod error;
+pub mod gather;
 pub mod info;
 pub mod input;
 pub mod manifest;

@@ -20,6 +20,7 @@
 use crate::brdf::{self, Lobe};
 use crate::bright::BrightSet;
 use crate::cube::{self, Cube, SeamlessChain};
+use crate::gather::{Tap, Taps};
 use crate::sampling::{self, Sequence};
 use glam::{DVec3, Vec3};
 
@@ -70,13 +71,6 @@ pub struct LevelReport {
     pub estimated_rel_rmse: f64,
 }
 
-/// One importance sample in the tangent frame, with its weight and source level.
-struct Sample {
-    dir: Vec3,
-    weight: f32,
-    lod: f32,
-}
-
 /// Samples `range` of an `n`-point set for `lobe` at `alpha`, the set shifted by `shift`;
 /// each sample's solid angle is that of one of `n` samples.
 fn sample_set(
@@ -86,7 +80,7 @@ fn sample_set(
     source_size: usize,
     m: &Method,
     shift: (f64, f64),
-) -> Vec<Sample> {
+) -> Vec<Tap> {
     let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size * source_size) as f64);
     let exponent = brdf::charlie_exponent(alpha);
     range
@@ -118,7 +112,7 @@ fn sample_set(
                 0.0
             };
             // Both lobes: kernel / pdf is n.l up to a constant, which the ratio cancels.
-            Some(Sample {
+            Some(Tap {
                 dir: Vec3::new(l[0] as f32, l[1] as f32, l[2] as f32),
                 weight: l[2] as f32,
                 lod: (fis + m.lod_bias).max(0.0),
@@ -137,22 +131,6 @@ fn tangents(n: Vec3) -> (Vec3, Vec3) {
         Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
         Vec3::new(b, sign + n.y * n.y * a, -n.y),
     )
-}
-
-/// The ratio estimate `Σ L w / Σ w` of one sample set around `d`.
-#[inline]
-fn estimate(set: &[Sample], dim: &SeamlessChain, d: Vec3, t: Vec3, b: Vec3) -> DVec3 {
-    let (mut acc, mut w) = (DVec3::ZERO, 0.0f64);
-    for s in set {
-        let l = t * s.dir.x + b * s.dir.y + d * s.dir.z;
-        acc += (dim.sample(l, s.lod) * s.weight).as_dvec3();
-        w += s.weight as f64;
-    }
-    if w > 0.0 {
-        acc / w
-    } else {
-        DVec3::ZERO
-    }
 }
 
 /// The bright set's exact contribution for one lobe and roughness.
@@ -293,8 +271,14 @@ pub fn filter_level(
     let base = src.dim.base_size();
     let sets = |shift| {
         [
-            sample_set(0..n, n, (lobe, alpha), base, method, shift),
-            sample_set(0..half, half, (lobe, alpha), base, method, shift),
+            Taps::new(
+                src.dim,
+                &sample_set(0..n, n, (lobe, alpha), base, method, shift),
+            ),
+            Taps::new(
+                src.dim,
+                &sample_set(0..half, half, (lobe, alpha), base, method, shift),
+            ),
         ]
     };
     let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
@@ -315,9 +299,10 @@ pub fn filter_level(
                         &own
                     }
                 };
-                let e = estimate(full, src.dim, d, t, b);
+                let frame = [t, b, d];
+                let e = full.weighted_mean(src.dim, frame);
                 let diff =
-                    in_estimate_subset(i, size).then(|| e - estimate(coarse, src.dim, d, t, b));
+                    in_estimate_subset(i, size).then(|| e - coarse.weighted_mean(src.dim, frame));
                 (e.as_vec3() + term.eval(d), diff)
             })
             .collect()
