@@ -390,15 +390,64 @@ pub struct Baked {
     pub timings: Timings,
 }
 
-/// Face size of the resample the filters read: `size` doubled until it resolves the source
-/// (a quarter of its width, which matches the lat-long pixel at the equator), at most 1024
-/// unless `size` is larger. The skybox is this chain from `size` down, so nothing is made twice.
-pub fn source_size(size: usize, source_width: usize) -> usize {
+/// Face size of the resample the filters read: `size`, doubled while a texel of it is larger
+/// than a quarter of `finest_sample` (the solid angle of the sharpest importance sample any
+/// planned level draws: so every filtered sample reads at least one level above the finest,
+/// and never the finest level's own bilinear blur), while the source resolves it (a quarter
+/// of its width, the lat-long pixel at the equator) and up to 1024. The skybox is this chain
+/// from `size` down, so nothing is made twice.
+pub fn source_size(size: usize, source_width: usize, finest_sample: f64) -> usize {
+    let texel = |s: usize| 4.0 * std::f64::consts::PI / (6.0 * (s * s) as f64);
     let mut s = size;
-    while s < source_width / 4 && s * 2 <= 1024 {
+    while texel(s) > 0.25 * finest_sample && s < source_width / 4 && s * 2 <= 1024 {
         s *= 2;
     }
     s
+}
+
+impl Options {
+    /// Solid angle of the sharpest importance sample the planned chains may draw (at their
+    /// lobes' peaks, with the most samples a `--max-error` doubling reaches in practice: four
+    /// times the plan); 0 when a filtered level reads the finest level whatever its sample.
+    pub fn finest_sample(&self) -> f64 {
+        use std::f64::consts::PI;
+        let p = self.products_to_bake();
+        let mut finest = f64::INFINITY;
+        let mut chains = Vec::new();
+        if p.contains(Products::SPECULAR) {
+            chains.push((Lobe::Ggx, self.specular_plan()));
+        }
+        if p.contains(Products::SHEEN) {
+            chains.push((Lobe::Charlie, self.sheen_plan()));
+        }
+        let headroom = if self.max_error.is_some() { 4.0 } else { 1.0 };
+        for (lobe, plan) in chains {
+            for l in plan
+                .iter()
+                .filter(|l| !specular::copies_skybox(lobe, l.roughness, l.samples))
+            {
+                if !self.method().filtered {
+                    return 0.0;
+                }
+                let n = headroom * l.samples.max(2) as f64;
+                let r = l.roughness as f64;
+                // 1 / (n pdf_max): GGX's reflected pdf peaks at 1 / (4 pi alpha^2) (l = n),
+                // Charlie's at (m + 1) / (2 pi) (the horizon).
+                let omega = match lobe {
+                    Lobe::Ggx => {
+                        let a = (r * r).max(crate::brdf::ALPHA_MIN);
+                        4.0 * PI * a * a / n
+                    }
+                    Lobe::Charlie => {
+                        let m = crate::brdf::charlie_exponent(crate::brdf::charlie_alpha(r));
+                        2.0 * PI / (n * (m + 1.0))
+                    }
+                };
+                finest = finest.min(omega);
+            }
+        }
+        finest
+    }
 }
 
 fn ms(t: Instant) -> f64 {
@@ -563,14 +612,15 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         } else {
             BrightSet::none(env)
         };
-        let auto = source_size(opts.size, env.width);
-        let src_size = opts
-            .source_size
-            .unwrap_or(if opts.quality == Quality::High {
-                auto * 2
+        let src_size = opts.source_size.unwrap_or_else(|| {
+            let s = source_size(opts.size, env.width, opts.finest_sample());
+            // `high` resamples one step finer still, which lowers the resample's own floor.
+            if opts.quality == Quality::High {
+                2 * s
             } else {
-                auto
-            });
+                s
+            }
+        });
         let r = skybox::resample(env, &bright, src_size.max(opts.size));
         let skybox_chain = r.skybox.mip_chain();
         // Only the filters read the chain without the bright set.

@@ -62,6 +62,69 @@ pub fn dir_to_face(d: Vec3) -> (usize, f32, f32) {
     }
 }
 
+/// [`dir_to_face`] without branches, for loops that should vectorise: face (as `u32`) and
+/// face coordinates of a (non-zero) direction; the same ties and the same bits.
+#[inline(always)]
+pub fn dir_to_face_lanes(x: f32, y: f32, z: f32) -> (u32, f32, f32) {
+    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+    let xm = ax >= ay && ax >= az;
+    let ym = !xm && ay >= az;
+    let major = if xm {
+        ax
+    } else if ym {
+        ay
+    } else {
+        az
+    };
+    let sn = if xm {
+        if x > 0.0 {
+            -z
+        } else {
+            z
+        }
+    } else if ym || z > 0.0 {
+        x
+    } else {
+        -x
+    };
+    let tn = if ym {
+        if y > 0.0 {
+            z
+        } else {
+            -z
+        }
+    } else {
+        -y
+    };
+    let face: u32 = if xm {
+        if x > 0.0 {
+            0
+        } else {
+            1
+        }
+    } else if ym {
+        if y > 0.0 {
+            2
+        } else {
+            3
+        }
+    } else if z > 0.0 {
+        4
+    } else {
+        5
+    };
+    let inv = 1.0 / major;
+    (face, sn * inv, tn * inv)
+}
+
+/// [`coord_to_texel`] for loops that should vectorise (the same index for finite `c`).
+#[inline(always)]
+pub fn coord_to_texel_lanes(n: usize, c: f32) -> u32 {
+    let f = ((c + 1.0) * 0.5 * n as f32).max(0.0).min(n as f32 - 0.5);
+    // SAFETY: f is in [0, n - 0.5] (`max` turns a NaN into 0), so it fits a u32.
+    unsafe { f.to_int_unchecked::<u32>() }
+}
+
 /// Index into a face `n` wide of face coordinate `c` (clamped to the face).
 #[inline]
 pub fn coord_to_texel(n: usize, c: f32) -> usize {

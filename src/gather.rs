@@ -4,7 +4,7 @@
 //! AVX2 build of the same code chosen at run time. Both builds perform the same IEEE operations
 //! in the same order (no fused multiply-add), so they give the same bits.
 
-use crate::cube::SeamlessChain;
+use crate::cube::{self, SeamlessChain};
 use glam::{DVec3, Vec3, Vec4};
 
 /// Taps per chunk.
@@ -142,56 +142,7 @@ fn chunk_sum<const LEVELS: usize>(c: &Chunk, texels: &[Vec4], [t, b, d]: [Vec3; 
         let x = t.x * c.x[j] + b.x * c.y[j] + d.x * c.z[j];
         let y = t.y * c.x[j] + b.y * c.y[j] + d.y * c.z[j];
         let z = t.z * c.x[j] + b.z * c.y[j] + d.z * c.z[j];
-        // cube::dir_to_face without branches: ties go to X, then Y.
-        let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
-        let xm = ax >= ay && ax >= az;
-        let ym = !xm && ay >= az;
-        let major = if xm {
-            ax
-        } else if ym {
-            ay
-        } else {
-            az
-        };
-        let sn = if xm {
-            if x > 0.0 {
-                -z
-            } else {
-                z
-            }
-        } else if ym || z > 0.0 {
-            x
-        } else {
-            -x
-        };
-        let tn = if ym {
-            if y > 0.0 {
-                z
-            } else {
-                -z
-            }
-        } else {
-            -y
-        };
-        let face: u32 = if xm {
-            if x > 0.0 {
-                0
-            } else {
-                1
-            }
-        } else if ym {
-            if y > 0.0 {
-                2
-            } else {
-                3
-            }
-        } else if z > 0.0 {
-            4
-        } else {
-            5
-        };
-        let inv = 1.0 / major;
-        let (sc, tc) = (sn * inv, tn * inv);
+        let (face, sc, tc) = cube::dir_to_face_lanes(x, y, z);
         for k in 0..LEVELS {
             let n = c.n[k][j];
             let fx = ((sc + 1.0) * 0.5 * n + 0.5).max(0.0).min(n + 0.999);

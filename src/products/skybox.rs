@@ -30,27 +30,142 @@ pub struct Resampled {
 /// Largest number of sub-cells a pixel is split into along one axis.
 const MAX_SPLIT: usize = 256;
 
-/// Whether a source pixel with azimuth range `[p0, p1]` and polar range `[t0, t1]` can touch `face`.
-fn may_touch(face: usize, (t0, t1): (f64, f64), (p0, p1): (f64, f64)) -> bool {
-    const MARGIN: f64 = 0.02;
+const MARGIN: f64 = 0.02;
+
+/// Whether a source row with polar range `[t0, t1]` can touch `face`.
+fn row_may_touch(face: usize, (t0, t1): (f64, f64)) -> bool {
     let top = 0.9553166181245093 + MARGIN; // acos(1/sqrt(3)): the face corners' polar angle
     match face {
         2 => t0 <= top,
         3 => t1 >= PI - top,
-        _ => {
-            if t1 < FRAC_PI_4 - MARGIN || t0 > 3.0 * FRAC_PI_4 + MARGIN {
-                return false;
-            }
-            let centre = match face {
-                0 => 0.0,
-                1 => PI,
-                4 => 0.5 * PI,
-                _ => -0.5 * PI,
-            };
-            let mid = 0.5 * (p0 + p1);
-            let diff = (mid - centre + PI).rem_euclid(2.0 * PI) - PI;
-            diff.abs() <= FRAC_PI_4 + 0.5 * (p1 - p0) + MARGIN
+        _ => t1 >= FRAC_PI_4 - MARGIN && t0 <= 3.0 * FRAC_PI_4 + MARGIN,
+    }
+}
+
+/// Whether a source column with azimuth range `[p0, p1]` can touch `face` (any column can
+/// touch the top and bottom faces).
+fn col_may_touch(face: usize, (p0, p1): (f64, f64)) -> bool {
+    let centre = match face {
+        0 => 0.0,
+        1 => PI,
+        4 => 0.5 * PI,
+        5 => -0.5 * PI,
+        _ => return true,
+    };
+    let mid = 0.5 * (p0 + p1);
+    let diff = (mid - centre + PI).rem_euclid(2.0 * PI) - PI;
+    diff.abs() <= FRAC_PI_4 + 0.5 * (p1 - p0) + MARGIN
+}
+
+/// `(cos, sin)` of every sub-column's azimuth for one split count, as two arrays.
+struct SubColumns {
+    cos: Vec<f32>,
+    sin: Vec<f32>,
+}
+
+/// How the source is cut into sub-cells for a cube `n` wide.
+struct Grid<'a> {
+    env: &'a Environment,
+    bright: &'a BrightSet,
+    n: usize,
+    split_v: usize,
+    split_u: &'a [usize],
+    phis: &'a BTreeMap<usize, SubColumns>,
+}
+
+impl Grid<'_> {
+    /// Per texel of `face`: the ordinary sub-cells' RGB energy and weight in lanes 0..3 and 6
+    /// (the bright ones, 3..5 and 7, are added afterwards).
+    fn accumulate_face(&self, face: usize) -> Vec<[f64; 8]> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.accumulate_face_avx2(face) };
         }
+        self.accumulate_face_portable(face)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn accumulate_face_avx2(&self, face: usize) -> Vec<[f64; 8]> {
+        self.accumulate_face_portable(face)
+    }
+
+    #[inline(always)]
+    fn accumulate_face_portable(&self, face: usize) -> Vec<[f64; 8]> {
+        let (env, n) = (self.env, self.n);
+        let (w, h) = (env.width, env.height);
+        let dtheta = PI / h as f64;
+        // Written before it is read (a zeroed allocation would fault each page twice).
+        let mut acc = Vec::with_capacity(n * n);
+        acc.resize(n * n, [0.0f64; 8]);
+        // Texel index of every sub-column of one sub-row (u32::MAX: another face).
+        let mut texel = Vec::new();
+        // The columns that can touch the face, as contiguous runs `[c0, c1)`.
+        let mut runs: Vec<(usize, usize)> = Vec::new();
+        for col in (0..w).filter(|&c| col_may_touch(face, equirect::col_phi(w, c))) {
+            match runs.last_mut() {
+                Some((_, c1)) if *c1 == col => *c1 += 1,
+                _ => runs.push((col, col + 1)),
+            }
+        }
+        for row in 0..h {
+            let (t0, t1) = equirect::row_theta(h, row);
+            if !row_may_touch(face, (t0, t1)) {
+                continue;
+            }
+            let su = self.split_u[row];
+            let table = &self.phis[&su];
+            let dphi = 2.0 * PI / (w * su) as f64;
+            for a in 0..self.split_v {
+                let ta = t0 + dtheta * a as f64 / self.split_v as f64;
+                let tb = t0 + dtheta * (a + 1) as f64 / self.split_v as f64;
+                let (st, ct) = (0.5 * (ta + tb)).sin_cos();
+                let omega = dphi * (ta.cos() - tb.cos());
+                let (st, ct) = (st as f32, ct as f32);
+                for &(c0, c1) in &runs {
+                    let (k0, k1) = (c0 * su, c1 * su);
+                    texel.resize(k1 - k0, 0u32);
+                    let (cos, sin) = (&table.cos[k0..k1], &table.sin[k0..k1]);
+                    for ((t, &cp), &sp) in texel.iter_mut().zip(cos).zip(sin) {
+                        let (f, sc, tc) = cube::dir_to_face_lanes(st * cp, ct, st * sp);
+                        let k = cube::coord_to_texel_lanes(n, tc) * n as u32
+                            + cube::coord_to_texel_lanes(n, sc);
+                        *t = if f as usize == face { k } else { u32::MAX };
+                    }
+                    for col in c0..c1 {
+                        let i = row * w + col;
+                        if self.bright.mask[i] {
+                            continue; // split finer below
+                        }
+                        // Consecutive sub-cells of one pixel in one texel are added as one.
+                        let p = env.pixels[i];
+                        let mut add = |k: u32, count: u32| {
+                            if k != u32::MAX {
+                                let t = &mut acc[k as usize];
+                                let om = omega * count as f64;
+                                for c in 0..3 {
+                                    t[c] += om * p[c] as f64;
+                                }
+                                t[6] += om;
+                            }
+                        };
+                        let sub = &texel[col * su - k0..(col + 1) * su - k0];
+                        let (mut run, mut count) = (sub[0], 0u32);
+                        for &k in sub {
+                            if k == run {
+                                count += 1;
+                            } else {
+                                add(run, count);
+                                (run, count) = (k, 1);
+                            }
+                        }
+                        add(run, count);
+                    }
+                }
+            }
+        }
+        acc
     }
 }
 
@@ -73,65 +188,30 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         })
         .collect();
     // (cos, sin) of every sub-column azimuth, for each split count in use.
-    let mut phis: BTreeMap<usize, Vec<(f32, f32)>> = BTreeMap::new();
+    let mut phis: BTreeMap<usize, SubColumns> = BTreeMap::new();
     for &s in &split_u {
         phis.entry(s).or_insert_with(|| {
-            (0..w * s)
+            let (cos, sin) = (0..w * s)
                 .map(|k| {
                     let phi = 2.0 * PI * ((k as f64 + 0.5) / (w * s) as f64 - 0.5);
                     let (sp, cp) = phi.sin_cos();
                     (cp as f32, sp as f32)
                 })
-                .collect()
+                .unzip();
+            SubColumns { cos, sin }
         });
     }
-
+    let grid = Grid {
+        env,
+        bright,
+        n,
+        split_v,
+        split_u: &split_u,
+        phis: &phis,
+    };
     let faces: Vec<Vec<[f64; 8]>> = (0..FACES)
         .into_par_iter()
-        .map(|face| {
-            // Per texel: dim RGB, bright RGB, dim weight, bright weight.
-            let mut acc = vec![[0.0f64; 8]; n * n];
-            for row in 0..h {
-                let (t0, t1) = equirect::row_theta(h, row);
-                let su = split_u[row];
-                let table = &phis[&su];
-                let dphi = 2.0 * PI / (w * su) as f64;
-                let cols: Vec<usize> = (0..w)
-                    .filter(|&col| may_touch(face, (t0, t1), equirect::col_phi(w, col)))
-                    .collect();
-                if cols.is_empty() {
-                    continue;
-                }
-                for a in 0..split_v {
-                    let ta = t0 + dtheta * a as f64 / split_v as f64;
-                    let tb = t0 + dtheta * (a + 1) as f64 / split_v as f64;
-                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
-                    let omega = dphi * (ta.cos() - tb.cos());
-                    let (st, ct) = (st as f32, ct as f32);
-                    for &col in &cols {
-                        let i = row * w + col;
-                        if bright.mask[i] {
-                            continue; // split finer below
-                        }
-                        let p = env.pixels[i];
-                        for &(cp, sp) in &table[col * su..(col + 1) * su] {
-                            let d = glam::Vec3::new(st * cp, ct, st * sp);
-                            let (f, sc, tc) = cube::dir_to_face(d);
-                            if f != face {
-                                continue;
-                            }
-                            let t = &mut acc
-                                [cube::coord_to_texel(n, tc) * n + cube::coord_to_texel(n, sc)];
-                            for c in 0..3 {
-                                t[c] += omega * p[c] as f64;
-                            }
-                            t[6] += omega;
-                        }
-                    }
-                }
-            }
-            acc
-        })
+        .map(|face| grid.accumulate_face(face))
         .collect();
 
     // The bright pixels, each split four times finer (they are few), so the texels a sun
