@@ -406,6 +406,16 @@ pub fn source_size(size: usize, source_width: usize, finest_sample: f64) -> usiz
 }
 
 impl Options {
+    /// The preset's error target for the specular chain, when it applies: not under
+    /// `--max-error` (which replaces it) nor with `--samples` (fixed work).
+    pub fn preset_target(&self) -> Option<f64> {
+        if self.max_error.is_some() || self.samples.is_some() {
+            None
+        } else {
+            self.quality.target()
+        }
+    }
+
     /// Solid angle of the sharpest importance sample the planned chains may draw (at their
     /// lobes' peaks, with the most samples a `--max-error` doubling reaches in practice: four
     /// times the plan); 0 when a filtered level reads the finest level whatever its sample.
@@ -420,7 +430,11 @@ impl Options {
         if p.contains(Products::SHEEN) {
             chains.push((Lobe::Charlie, self.sheen_plan()));
         }
-        let headroom = if self.max_error.is_some() { 4.0 } else { 1.0 };
+        let headroom = if self.max_error.is_some() || self.preset_target().is_some() {
+            4.0
+        } else {
+            1.0
+        };
         for (lobe, plan) in chains {
             for l in plan
                 .iter()
@@ -558,7 +572,9 @@ fn filter_chain(
     let target = match (opts.max_error, lobe) {
         (Some(t), _) => Some((t, 4)),
         (None, Lobe::Charlie) => sheen_target,
-        (None, Lobe::Ggx) => None,
+        // A preset is an error target reached from its own sample counts, unless the counts
+        // were given (`--samples`: fixed work).
+        (None, Lobe::Ggx) => opts.preset_target().map(|t| (t, 1)),
     };
     let levels: Vec<(Cube, specular::LevelReport)> = match target {
         _ if opts.quality == Quality::Reference => plan

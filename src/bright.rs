@@ -9,12 +9,22 @@ use glam::Vec3;
 /// Default threshold: a pixel is bright when its luminance exceeds this many times the mean.
 pub const DEFAULT_FACTOR: f64 = 30.0;
 /// At most this many pixels are treated exactly (the brightest, when more pass the threshold).
-pub const DEFAULT_MAX: usize = 4096;
+/// Pixels above 30x the mean cover at most 1/30 of the sphere, so this cap only binds on
+/// inputs above 4096x2048 with bright regions of thousands of square degrees.
+pub const DEFAULT_MAX: usize = 1 << 18;
+
+/// Bright pixels per side of a [`Tile`].
+pub const TILE: usize = 8;
 
 /// Rec. 709 luminance of linear RGB.
 #[inline]
 pub fn luminance(p: [f32; 3]) -> f64 {
     0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
+}
+
+/// The first pixel's direction (for a tile whose energy sums to zero).
+fn pixels_dir(set: &BrightSet, pixels: &[u32]) -> glam::DVec3 {
+    set.pixels[pixels[0] as usize].dir.as_dvec3()
 }
 
 /// One source pixel integrated exactly.
@@ -43,21 +53,96 @@ pub struct BrightSet {
     pub pixels: Vec<BrightPixel>,
     /// `mask[row * width + col]` is true for a bright pixel.
     pub mask: Vec<bool>,
+    /// The pixels grouped into [`TILE`]-pixel squares of the source grid.
+    pub tiles: Vec<Tile>,
+}
+
+/// The bright pixels of one `TILE x TILE` square of the source grid, summarised for lobes far
+/// from it.
+#[derive(Clone, Debug)]
+pub struct Tile {
+    /// Indices into [`BrightSet::pixels`].
+    pub pixels: Vec<u32>,
+    /// Energy-weighted centre direction (unit).
+    pub dir: Vec3,
+    /// Angle from `dir` within which every point of the tile's pixels lies.
+    pub radius: f32,
+    /// `Σ L ω` over the tile's pixels.
+    pub energy: Vec3,
+    /// Per channel `c`: `Σ L_c ω dir` (so `moment[c] . d = Σ L_c ω (d . dir)`).
+    pub moment: [Vec3; 3],
 }
 
 impl BrightSet {
+    /// The bright pixels grouped into [`TILE`]-pixel squares of the `width x height` source.
+    fn make_tiles(&self, width: usize, height: usize) -> Vec<Tile> {
+        let mut groups: std::collections::BTreeMap<(usize, usize), Vec<u32>> = Default::default();
+        for (k, p) in self.pixels.iter().enumerate() {
+            groups
+                .entry((p.row / TILE, p.col / TILE))
+                .or_default()
+                .push(k as u32);
+        }
+        let dtheta = std::f64::consts::PI / height as f64;
+        let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        groups
+            .into_values()
+            .map(|pixels| {
+                let (mut centre, mut energy) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+                let mut moment = [glam::DVec3::ZERO; 3];
+                for &k in &pixels {
+                    let p = &self.pixels[k as usize];
+                    let e = p.radiance.as_dvec3() * p.solid_angle as f64;
+                    let dir = p.dir.as_dvec3();
+                    centre += dir * (luminance(e.as_vec3().to_array()) + 1e-30);
+                    energy += e;
+                    for c in 0..3 {
+                        moment[c] += dir * e[c];
+                    }
+                }
+                let dir = centre.normalize_or(pixels_dir(self, &pixels));
+                // The farthest pixel centre, plus half of that pixel's diagonal.
+                let radius = pixels
+                    .iter()
+                    .map(|&k| {
+                        let p = &self.pixels[k as usize];
+                        let (t0, t1) = equirect::row_theta(height, p.row);
+                        let half =
+                            0.5 * (dtheta.powi(2) + (dphi * t0.sin().max(t1.sin())).powi(2)).sqrt();
+                        p.dir.as_dvec3().dot(dir).clamp(-1.0, 1.0).acos() + half
+                    })
+                    .fold(0.0, f64::max);
+                Tile {
+                    pixels,
+                    dir: dir.as_vec3(),
+                    radius: radius as f32,
+                    energy: energy.as_vec3(),
+                    moment: moment.map(|m| m.as_vec3()),
+                }
+            })
+            .collect()
+    }
+
     /// Picks the pixels brighter than `factor` times the mean luminance, at most `max` of them.
     pub fn select(env: &Environment, factor: f64, max: usize) -> Self {
         let (w, h) = (env.width, env.height);
         let mean = env.mean();
         let mean_luminance = 0.2126 * mean[0] + 0.7152 * mean[1] + 0.0722 * mean[2];
         let threshold = factor * mean_luminance;
+        // Candidates chunk by chunk in parallel, kept in source order.
+        use rayon::prelude::*;
+        const CHUNK: usize = 1 << 16;
         let mut chosen: Vec<(f64, usize)> = env
             .pixels
-            .iter()
+            .par_chunks(CHUNK)
             .enumerate()
-            .map(|(i, p)| (luminance(*p), i))
-            .filter(|&(y, _)| y > threshold && threshold > 0.0)
+            .flat_map_iter(|(ci, chunk)| {
+                chunk
+                    .iter()
+                    .enumerate()
+                    .map(move |(j, p)| (luminance(*p), ci * CHUNK + j))
+                    .filter(|&(y, _)| y > threshold && threshold > 0.0)
+            })
             .collect();
         if chosen.len() > max {
             chosen.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
@@ -79,12 +164,15 @@ impl BrightSet {
                 }
             })
             .collect();
-        BrightSet {
+        let mut set = BrightSet {
             mean_luminance,
             threshold,
             pixels,
             mask,
-        }
+            tiles: Vec::new(),
+        };
+        set.tiles = set.make_tiles(w, h);
+        set
     }
 
     /// An empty set (nothing is treated exactly).
@@ -94,6 +182,7 @@ impl BrightSet {
             threshold: f64::INFINITY,
             pixels: Vec::new(),
             mask: vec![false; env.width * env.height],
+            tiles: Vec::new(),
         }
     }
 

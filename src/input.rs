@@ -67,42 +67,95 @@ impl Environment {
         }
     }
 
-    /// Solid-angle-weighted mean radiance (f64 sums).
+    /// Solid-angle-weighted mean radiance (f64 sums; rows in parallel, added in row order).
     pub fn mean(&self) -> [f64; 3] {
-        let mut acc = [0.0f64; 3];
-        for row in 0..self.height {
-            let w = equirect::pixel_solid_angle(self.width, self.height, row);
-            for p in &self.pixels[row * self.width..(row + 1) * self.width] {
-                for c in 0..3 {
-                    acc[c] += w * p[c] as f64;
+        use rayon::prelude::*;
+        let rows: Vec<[f64; 3]> = self
+            .pixels
+            .par_chunks(self.width)
+            .enumerate()
+            .map(|(row, px)| {
+                let w = equirect::pixel_solid_angle(self.width, self.height, row);
+                let mut acc = [0.0f64; 3];
+                for p in px {
+                    for c in 0..3 {
+                        acc[c] += p[c] as f64;
+                    }
                 }
+                acc.map(|a| a * w)
+            })
+            .collect();
+        let mut acc = [0.0f64; 3];
+        for r in rows {
+            for c in 0..3 {
+                acc[c] += r[c];
             }
         }
         acc.map(|a| a / (4.0 * std::f64::consts::PI))
     }
 
+    /// Per-channel minimum and maximum.
+    pub fn range(&self) -> ([f32; 3], [f32; 3]) {
+        use rayon::prelude::*;
+        let fold = |(lo, hi): ([f32; 3], [f32; 3]), p: &[f32; 3]| {
+            (
+                std::array::from_fn(|c| lo[c].min(p[c])),
+                std::array::from_fn(|c| hi[c].max(p[c])),
+            )
+        };
+        let start = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        self.pixels
+            .par_chunks(1 << 16)
+            .map(|chunk| chunk.iter().fold(start, fold))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(start, |a, (lo, hi)| fold(fold(a, &lo), &hi))
+    }
+
     /// Applies the bad-texel policy in place; `path` names the file in errors.
     pub fn validate(&mut self, path: &Path, policy: NonFinitePolicy) -> Result<InputReport> {
+        use rayon::prelude::*;
         let mut report = InputReport::default();
-        for (i, p) in self.pixels.iter_mut().enumerate() {
-            for (c, v) in p.iter_mut().enumerate() {
-                if !v.is_finite() {
-                    if policy == NonFinitePolicy::Refuse {
-                        return Err(Error::NonFinite {
-                            path: path.to_path_buf(),
-                            col: i % self.width,
-                            row: i / self.width,
-                            channel: c,
-                            value: *v,
-                        });
+        const CHUNK: usize = 1 << 16;
+        // Per chunk: negatives clamped, non-finite values replaced, and (when refused) the
+        // first non-finite value met; chunks run in parallel and are read in order.
+        /// Negatives clamped, non-finite replaced, the first non-finite `(index, channel, value)`.
+        type Counts = (u64, u64, Option<(usize, usize, f32)>);
+        let chunks: Vec<Counts> = self
+            .pixels
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(ci, chunk)| {
+                let (mut neg, mut bad) = (0u64, 0u64);
+                for (j, p) in chunk.iter_mut().enumerate() {
+                    for (c, v) in p.iter_mut().enumerate() {
+                        if !v.is_finite() {
+                            if policy == NonFinitePolicy::Refuse {
+                                return (neg, bad, Some((ci * CHUNK + j, c, *v)));
+                            }
+                            *v = 0.0;
+                            bad += 1;
+                        } else if *v < 0.0 {
+                            *v = 0.0;
+                            neg += 1;
+                        }
                     }
-                    *v = 0.0;
-                    report.replaced_nonfinite += 1;
-                } else if *v < 0.0 {
-                    *v = 0.0;
-                    report.clamped_negative += 1;
                 }
+                (neg, bad, None)
+            })
+            .collect();
+        for (neg, bad, first) in chunks {
+            if let Some((i, channel, value)) = first {
+                return Err(Error::NonFinite {
+                    path: path.to_path_buf(),
+                    col: i % self.width,
+                    row: i / self.width,
+                    channel,
+                    value,
+                });
             }
+            report.clamped_negative += neg;
+            report.replaced_nonfinite += bad;
         }
         if self.width != 2 * self.height {
             report.warning = Some(format!(

@@ -148,15 +148,28 @@ impl std::ops::BitOr for Products {
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Quality {
-    /// A quarter of the default samples.
+    /// Every specular level's estimated error within 3 % (from a quarter of the default samples).
     Draft,
-    /// The documented default.
+    /// Every specular level's estimated error within 1 % (the documented default).
     #[default]
     Default,
-    /// Four times the default samples.
+    /// Every specular level's estimated error within 0.3 % (from four times the default samples).
     High,
     /// Brute-force quadrature over every source pixel in f64 (slow; the ground truth).
     Reference,
+}
+
+impl Quality {
+    /// The relative RMSE every filtered specular level of this preset is held to (`None` for
+    /// the reference, which has no sampling error).
+    pub fn target(self) -> Option<f64> {
+        match self {
+            Quality::Draft => Some(0.03),
+            Quality::Default => Some(0.01),
+            Quality::High => Some(0.003),
+            Quality::Reference => None,
+        }
+    }
 }
 
 /// Which file formats to write.

@@ -64,7 +64,7 @@ enum Command {
         /// Sample-count preset.
         #[arg(long, value_enum, default_value = "default")]
         quality: Quality,
-        /// Samples per specular level, comma-separated (level 0 ignored).
+        /// Samples per specular level from level 1 on, comma-separated (level 0 is the skybox); fixed work instead of the preset's error target.
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
         /// Target relative RMSE per specular level (e.g. 0.005): samples double until the

@@ -531,14 +531,7 @@ pub fn write(
     }
 
     let env = &loaded.env;
-    let mut min = [f32::INFINITY; 3];
-    let mut max = [f32::NEG_INFINITY; 3];
-    for p in &env.pixels {
-        for c in 0..3 {
-            min[c] = min[c].min(p[c]);
-            max[c] = max[c].max(p[c]);
-        }
-    }
+    let (min, max) = env.range();
     let mut profile_files = Vec::new();
     for f in opts.profile.extra_files(baked.sh9.as_ref()) {
         st.add(&f.name, &f.bytes)?;

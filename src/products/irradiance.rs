@@ -30,6 +30,9 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
         })
         .collect();
     let inv_pi = std::f32::consts::FRAC_1_PI;
+    // A tile wholly above a texel's horizon gives `moment . d / pi` exactly (the cosine is
+    // linear there); one wholly below gives nothing; the rest go pixel by pixel.
+    let tiles = &bright.tiles;
     Cube::from_fn(size, |face, col, row| {
         let d = cube::texel_dir(face, size, col, row);
         let (mut acc, mut wsum) = (glam::DVec3::ZERO, 0.0f64);
@@ -42,10 +45,25 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
             }
         }
         let mut e = (acc / wsum).as_vec3();
-        for p in &bright.pixels {
-            let c = d.dot(p.dir);
-            if c > 0.0 {
-                e += p.radiance * (c * p.solid_angle * inv_pi);
+        for t in tiles {
+            let c = d.dot(t.dir).clamp(-1.0, 1.0);
+            let (sin_r, cos_r) = t.radius.min(std::f32::consts::PI).sin_cos();
+            // sin of the tile's nearest and farthest elevation above the horizon.
+            let s_theta = (1.0 - c * c).max(0.0).sqrt();
+            let lowest = c * cos_r - s_theta * sin_r; // cos(angle + radius)
+            let highest = c * cos_r + s_theta * sin_r; // cos(angle - radius), radius < angle
+            if lowest > 0.0 {
+                e += Vec3::new(t.moment[0].dot(d), t.moment[1].dot(d), t.moment[2].dot(d)) * inv_pi;
+            } else if highest < 0.0 && t.radius < c.acos() {
+                continue;
+            } else {
+                for &k in &t.pixels {
+                    let p = &bright.pixels[k as usize];
+                    let c = d.dot(p.dir);
+                    if c > 0.0 {
+                        e += p.radiance * (c * p.solid_angle * inv_pi);
+                    }
+                }
             }
         }
         e.to_array()

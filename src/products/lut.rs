@@ -114,8 +114,23 @@ pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64
 pub struct Quadrature {
     full: Vec<(f64, f64)>,
     band: Vec<(f64, f64)>,
+    /// The all-azimuth part's nodes as `(cos φ, weight)`.
     azimuth_full: Vec<(f64, f64)>,
     azimuth_band: Vec<(f64, f64)>,
+}
+
+/// `cos x` for `x` in `[0, π]`, as `sin(π/2 - x)` by its Taylor series to the 13th power
+/// (error below 1e-11): the band's azimuths change with every texel, and this keeps libm's
+/// range reduction out of the LUT's inner loop.
+#[inline]
+fn cos_0_pi(x: f64) -> f64 {
+    let y = std::f64::consts::FRAC_PI_2 - x;
+    let y2 = y * y;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for k in [39_916_800.0, 362_880.0, 5040.0, 120.0, 6.0, 1.0] {
+        p = 1.0 / k - y2 * p;
+    }
+    y * p
 }
 
 impl Quadrature {
@@ -127,7 +142,10 @@ impl Quadrature {
         Quadrature {
             full: polar.clone(),
             band: polar,
-            azimuth_full: azimuth.clone(),
+            azimuth_full: azimuth
+                .iter()
+                .map(|&(p, w)| ((p * std::f64::consts::PI).cos(), w))
+                .collect(),
             azimuth_band: azimuth,
         }
     }
@@ -153,16 +171,21 @@ impl Quadrature {
             xi_of(FRAC_PI_4 - 0.5 * theta_v),
             xi_of(FRAC_PI_4 + 0.5 * theta_v),
         );
-        // (f_s / F) n.l / pdf and its Fresnel split at half vector (θh from xi, φ).
-        let weight = |cos_h: f64, sin_h: f64, phi: f64| -> [f64; 2] {
-            let vh = sv * sin_h * phi.cos() + nv * cos_h;
+        // Smith's view term, the same for every node of this texel (as v_smith_correlated
+        // computes it).
+        let sa2 = (alpha * alpha).max(brdf::ALPHA_MIN * brdf::ALPHA_MIN);
+        let view = (nv * nv * (1.0 - sa2) + sa2).sqrt();
+        // (f_s / F) n.l / pdf and its Fresnel split at half vector (θh from xi, cos φ).
+        let weight = |cos_h: f64, sin_h: f64, cos_phi: f64| -> [f64; 2] {
+            let vh = sv * sin_h * cos_phi + nv * cos_h;
             let nl = 2.0 * vh * cos_h - nv;
             if vh <= 0.0 || nl <= 0.0 {
                 return [0.0, 0.0];
             }
             let g2 = match g {
                 GeometryTerm::SmithGgxCorrelated => {
-                    4.0 * nv * nl * brdf::v_smith_correlated(nv, nl, alpha)
+                    let gl = nv * (nl * nl * (1.0 - sa2) + sa2).sqrt();
+                    4.0 * nv * nl * (0.5 / (nl * view + gl))
                 }
                 GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha),
             };
@@ -183,8 +206,8 @@ impl Quadrature {
             let u = 1.0 - x;
             let (xi, dxi) = (xi1 * (1.0 - u * u * u), xi1 * 3.0 * u * u);
             let (ch, sh) = half_angle(xi);
-            for &(p, wp) in &self.azimuth_full {
-                let [fa, fb] = weight(ch, sh, p * PI);
+            for &(cos_p, wp) in &self.azimuth_full {
+                let [fa, fb] = weight(ch, sh, cos_p);
                 a += wx * wp * dxi * fa;
                 b += wx * wp * dxi * fb;
             }
@@ -210,7 +233,7 @@ impl Quadrature {
                     let u = 1.0 - t;
                     let phi = phi_max * (1.0 - u * u * u);
                     let dphi = phi_max * 3.0 * u * u;
-                    let [fa, fb] = weight(ch, sh, phi);
+                    let [fa, fb] = weight(ch, sh, cos_0_pi(phi));
                     let w = ws * wp * dxi * dphi / PI;
                     a += w * fa;
                     b += w * fb;

@@ -110,16 +110,32 @@ pub fn project(env: &Environment) -> Sh9 {
     let cols: Vec<[f64; 6]> = (0..w)
         .map(|c| sh::azimuth_factors(equirect::col_phi(w, c)))
         .collect();
-    let mut radiance = [[0.0f64; 3]; 9];
-    for row in 0..h {
-        let t = sh::polar_factors(equirect::row_theta(h, row));
-        for (col, p) in cols.iter().enumerate() {
-            let y = sh::cell_integrals(&t, p);
-            let px = env.pixels[row * w + col];
-            for (k, yk) in y.iter().enumerate() {
+    // The cell integrals are products of a row's polar factors and a column's azimuth
+    // factors, so a row sums its pixels against the six azimuth factors first. Rows are
+    // summed in parallel, then added in row order.
+    use rayon::prelude::*;
+    let rows: Vec<[[f64; 3]; 9]> = (0..h)
+        .into_par_iter()
+        .map(|row| {
+            let mut s = [[0.0f64; 6]; 3];
+            for (p, px) in cols.iter().zip(&env.pixels[row * w..(row + 1) * w]) {
                 for c in 0..3 {
-                    radiance[k][c] += yk * px[c] as f64;
+                    let v = px[c] as f64;
+                    for j in 0..6 {
+                        s[c][j] += p[j] * v;
+                    }
                 }
+            }
+            let t = sh::polar_factors(equirect::row_theta(h, row));
+            let y = s.map(|sc| sh::cell_integrals(&t, &sc));
+            std::array::from_fn(|k| [y[0][k], y[1][k], y[2][k]])
+        })
+        .collect();
+    let mut radiance = [[0.0f64; 3]; 9];
+    for r in &rows {
+        for k in 0..9 {
+            for c in 0..3 {
+                radiance[k][c] += r[k][c];
             }
         }
     }

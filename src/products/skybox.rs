@@ -117,51 +117,62 @@ impl Grid<'_> {
             let su = self.split_u[row];
             let table = &self.phis[&su];
             let dphi = 2.0 * PI / (w * su) as f64;
-            for a in 0..self.split_v {
-                let ta = t0 + dtheta * a as f64 / self.split_v as f64;
-                let tb = t0 + dtheta * (a + 1) as f64 / self.split_v as f64;
-                let (st, ct) = (0.5 * (ta + tb)).sin_cos();
-                let omega = dphi * (ta.cos() - tb.cos());
-                let (st, ct) = (st as f32, ct as f32);
-                for &(c0, c1) in &runs {
-                    let (k0, k1) = (c0 * su, c1 * su);
-                    texel.resize(k1 - k0, 0u32);
-                    let (cos, sin) = (&table.cos[k0..k1], &table.sin[k0..k1]);
-                    for ((t, &cp), &sp) in texel.iter_mut().zip(cos).zip(sin) {
+            let sv = self.split_v;
+            // Each sub-row's solid angle per sub-cell.
+            let omega: Vec<f64> = (0..sv)
+                .map(|a| {
+                    let ta = t0 + dtheta * a as f64 / sv as f64;
+                    let tb = t0 + dtheta * (a + 1) as f64 / sv as f64;
+                    dphi * (ta.cos() - tb.cos())
+                })
+                .collect();
+            for &(c0, c1) in &runs {
+                let (k0, k1) = (c0 * su, c1 * su);
+                let len = k1 - k0;
+                // Sub-row a's texels at texel[a * len..(a + 1) * len].
+                texel.resize(sv * len, 0u32);
+                let (cos, sin) = (&table.cos[k0..k1], &table.sin[k0..k1]);
+                for (a, out) in texel.chunks_mut(len).enumerate() {
+                    let ta = t0 + dtheta * a as f64 / sv as f64;
+                    let tb = t0 + dtheta * (a + 1) as f64 / sv as f64;
+                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
+                    let (st, ct) = (st as f32, ct as f32);
+                    for ((t, &cp), &sp) in out.iter_mut().zip(cos).zip(sin) {
                         let (f, sc, tc) = cube::dir_to_face_lanes(st * cp, ct, st * sp);
                         let k = cube::coord_to_texel_lanes(n, tc) * n as u32
                             + cube::coord_to_texel_lanes(n, sc);
                         *t = if f as usize == face { k } else { u32::MAX };
                     }
-                    for col in c0..c1 {
-                        let i = row * w + col;
-                        if self.bright.mask[i] {
-                            continue; // split finer below
-                        }
-                        // Consecutive sub-cells of one pixel in one texel are added as one.
-                        let p = env.pixels[i];
-                        let mut add = |k: u32, count: u32| {
-                            if k != u32::MAX {
-                                let t = &mut acc[k as usize];
-                                let om = omega * count as f64;
-                                for c in 0..3 {
-                                    t[c] += om * p[c] as f64;
-                                }
-                                t[6] += om;
-                            }
-                        };
-                        let sub = &texel[col * su - k0..(col + 1) * su - k0];
-                        let (mut run, mut count) = (sub[0], 0u32);
-                        for &k in sub {
-                            if k == run {
-                                count += 1;
-                            } else {
-                                add(run, count);
-                                (run, count) = (k, 1);
-                            }
-                        }
-                        add(run, count);
+                }
+                for col in c0..c1 {
+                    let i = row * w + col;
+                    if self.bright.mask[i] {
+                        continue; // split finer below
                     }
+                    // Consecutive sub-cells of one pixel in one texel are added as one.
+                    let p = env.pixels[i];
+                    let mut add = |k: u32, om: f64| {
+                        if k != u32::MAX {
+                            let t = &mut acc[k as usize];
+                            for c in 0..3 {
+                                t[c] += om * p[c] as f64;
+                            }
+                            t[6] += om;
+                        }
+                    };
+                    let j0 = col * su - k0;
+                    let (mut run, mut om) = (texel[j0], 0.0f64);
+                    for (a, &oa) in omega.iter().enumerate() {
+                        for &k in &texel[a * len + j0..a * len + j0 + su] {
+                            if k == run {
+                                om += oa;
+                            } else {
+                                add(run, om);
+                                (run, om) = (k, oa);
+                            }
+                        }
+                    }
+                    add(run, om);
                 }
             }
         }
@@ -217,7 +228,11 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
     // The bright pixels, each split four times finer (they are few), so the texels a sun
     // covers receive close to their exact solid angle.
     let mut faces = faces;
-    let fine = (4 * split_v).min(64);
+    let mut fine = (4 * split_v).min(64);
+    // A bright set of many pixels (a window, an overexposed sky) is split less finely.
+    while fine > split_v && bright.pixels.len() * fine * fine > 1 << 24 {
+        fine -= 1;
+    }
     for (b, p) in bright.pixels.iter().enumerate() {
         let cells = bright.subcells_of(b, w, h, fine);
         for (sub, om) in cells {
@@ -230,12 +245,13 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         }
     }
 
-    let mut skybox = Cube::filled(n, [0.0; 3]);
-    let mut dim = Cube::filled(n, [0.0; 3]);
     let face_omega = cube::face_solid_angles(n);
-    for (face, acc) in faces.iter().enumerate() {
-        for (k, t) in acc.iter().enumerate() {
-            let idx = face * n * n + k;
+    // Per texel (skybox, dim), faces in parallel.
+    let texels: Vec<([f32; 3], [f32; 3])> = (0..FACES * n * n)
+        .into_par_iter()
+        .map(|idx| {
+            let (face, k) = (idx / (n * n), idx % (n * n));
+            let t = &faces[face][k];
             if t[6] + t[7] > 0.0 {
                 // The bright sub-cells are fine, so their weight measures the share f of the
                 // texel the bright pixels cover; the dim sub-cells give the mean radiance of
@@ -245,22 +261,25 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
                 let omega = face_omega[k].max(t[7]);
                 let f = t[7] / omega;
                 let dim_mean = |c: usize| if t[6] > 0.0 { t[c] / t[6] } else { 0.0 };
-                dim.data[idx] = [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32);
-                skybox.data[idx] =
-                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32);
+                (
+                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32),
+                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32),
+                )
             } else {
                 // The source is coarser than the sub-cell cap: take the pixel under the centre.
                 let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
                 let (col, row) = equirect::dir_to_pixel(w, h, d);
                 let i = row * w + col;
-                skybox.data[idx] = env.pixels[i];
-                dim.data[idx] = if bright.mask[i] {
+                let dim = if bright.mask[i] {
                     [0.0; 3]
                 } else {
                     env.pixels[i]
                 };
+                (env.pixels[i], dim)
             }
-        }
-    }
+        })
+        .collect();
+    let (sky, dim): (Vec<_>, Vec<_>) = texels.into_iter().unzip();
+    let (skybox, dim) = (Cube { size: n, data: sky }, Cube { size: n, data: dim });
     Resampled { skybox, dim }
 }

@@ -8,7 +8,9 @@
 //!   mip whose texel solid angle matches the sample's, with the ratio estimator
 //!   `Σ L n.l / Σ n.l`, which is exact for a constant environment;
 //! - the *bright set* exactly: every bright source pixel's kernel integral, over sub-cells
-//!   where the lobe is narrow next to the pixel, divided by the kernel's exact normaliser.
+//!   where the lobe is narrow next to the pixel, divided by the kernel's exact normaliser;
+//!   GGX lobes far from a tile of bright pixels (more than [`FAR_TILE_RADII`] of its radii)
+//!   take the tile as one point at its energy centre.
 //!
 //! Every level estimates its own error: on a fixed pseudo-random subset of its texels
 //! (about 1500, or all) the sampled part is also computed with half the samples, and
@@ -145,7 +147,19 @@ struct BrightTerm<'a> {
     near: (f32, f32),
     split: usize,
     subcells: Vec<(Vec3, f32)>,
+    /// Per tile: a lobe centred where `d . tile.dir` is below this sees the tile as one point
+    /// (GGX only; -2 where never).
+    far: Vec<f32>,
 }
+
+/// A GGX lobe centred farther than this many tile radii beyond a tile sees it as one point
+/// at its energy centre: the kernel's relative curvature there (its tail falls as angle^-4)
+/// leaves an error below ~1e-3 of that tile's (already small) share.
+pub const FAR_TILE_RADII: f32 = 40.0;
+
+/// Most sub-cells kept for refining bright pixels next to a lobe (the split is coarsened
+/// for very large bright sets).
+const MAX_SUBCELLS: usize = 1 << 22;
 
 impl<'a> BrightTerm<'a> {
     fn new(bright: &'a BrightSet, (width, height): (usize, usize), lobe: Lobe, alpha: f64) -> Self {
@@ -174,7 +188,20 @@ impl<'a> BrightTerm<'a> {
                 )
             }
         };
-        let split = ((16.0 * pixel / width_rad).ceil() as usize).clamp(1, 8);
+        let mut split = ((16.0 * pixel / width_rad).ceil() as usize).clamp(1, 8);
+        while split > 1 && bright.pixels.len() * split * split > MAX_SUBCELLS {
+            split -= 1;
+        }
+        let far = bright
+            .tiles
+            .iter()
+            .map(|t| match lobe {
+                Lobe::Ggx => ((FAR_TILE_RADII + 1.0) * t.radius)
+                    .min(std::f32::consts::PI)
+                    .cos(),
+                Lobe::Charlie => -2.0,
+            })
+            .collect();
         BrightTerm {
             bright,
             lobe,
@@ -187,6 +214,7 @@ impl<'a> BrightTerm<'a> {
             } else {
                 Vec::new()
             },
+            far,
         }
     }
 
@@ -202,21 +230,32 @@ impl<'a> BrightTerm<'a> {
     fn eval(&self, d: Vec3) -> Vec3 {
         let m2 = self.split * self.split;
         let mut sum = Vec3::ZERO;
-        for (k, p) in self.bright.pixels.iter().enumerate() {
-            let c = d.dot(p.dir);
-            let refine = self.split > 1 && c > self.near.0 && c < self.near.1;
-            if c <= 0.0 && !refine {
+        for (tile, &far) in self.bright.tiles.iter().zip(&self.far) {
+            let c = d.dot(tile.dir);
+            if c < far {
+                if c > 0.0 {
+                    sum += tile.energy * self.kernel(c);
+                }
                 continue;
             }
-            let k_int = if refine {
-                self.subcells[k * m2..(k + 1) * m2]
-                    .iter()
-                    .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
-                    .sum::<f32>()
-            } else {
-                self.kernel(c) * p.solid_angle
-            };
-            sum += p.radiance * k_int;
+            for &k in &tile.pixels {
+                let k = k as usize;
+                let p = &self.bright.pixels[k];
+                let c = d.dot(p.dir);
+                let refine = self.split > 1 && c > self.near.0 && c < self.near.1;
+                if c <= 0.0 && !refine {
+                    continue;
+                }
+                let k_int = if refine {
+                    self.subcells[k * m2..(k + 1) * m2]
+                        .iter()
+                        .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
+                        .sum::<f32>()
+                } else {
+                    self.kernel(c) * p.solid_angle
+                };
+                sum += p.radiance * k_int;
+            }
         }
         sum / self.norm
     }
@@ -249,11 +288,34 @@ fn sampling_hash(x: u64) -> u64 {
 /// Filters one level with `samples` per texel; returns the level and its estimated
 /// relative RMSE.
 pub fn filter_level(
-    (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
+    level: (Lobe, usize, f32, u32),
     src: &Sources,
     method: &Method,
     level_key: u64,
 ) -> (Cube, f64) {
+    let (cube, est) = run_level(level, src, method, level_key, false);
+    (cube.expect("every texel filtered"), est)
+}
+
+/// The estimated relative RMSE [`filter_level`] would report, from the texels of the
+/// estimate's subset alone (their mean standing in for the level's): a pilot, ~1.5 % of a
+/// large level's work.
+pub fn pilot_estimate(
+    level: (Lobe, usize, f32, u32),
+    src: &Sources,
+    method: &Method,
+    level_key: u64,
+) -> f64 {
+    run_level(level, src, method, level_key, true).1
+}
+
+fn run_level(
+    (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
+    src: &Sources,
+    method: &Method,
+    level_key: u64,
+    subset_only: bool,
+) -> (Option<Cube>, f64) {
     if copies_skybox(lobe, roughness, samples) {
         let c = src
             .skybox
@@ -261,7 +323,7 @@ pub fn filter_level(
             .find(|c| c.size == size)
             .cloned()
             .unwrap_or_else(|| src.skybox[0].downsample(size));
-        return (c, 0.0);
+        return (Some(c), 0.0);
     }
     let alpha = match lobe {
         Lobe::Ggx => (roughness as f64).powi(2),
@@ -283,11 +345,18 @@ pub fn filter_level(
     };
     let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
     let term = BrightTerm::new(src.bright, src.source, lobe, alpha);
+    let texels: Vec<usize> = if subset_only {
+        (0..6 * size * size)
+            .filter(|&i| in_estimate_subset(i, size))
+            .collect()
+    } else {
+        (0..6 * size * size).collect()
+    };
     let per_texel: Vec<(Vec3, Option<DVec3>)> = {
         use rayon::prelude::*;
-        (0..6 * size * size)
-            .into_par_iter()
-            .map(|i| {
+        texels
+            .par_iter()
+            .map(|&i| {
                 let (face, k) = (i / (size * size), i % (size * size));
                 let d = cube::texel_dir(face, size, k % size, k / size);
                 let (t, b) = tangents(d);
@@ -309,7 +378,7 @@ pub fn filter_level(
     };
     let omega = cube::face_solid_angles(size);
     let (mut wsum, mut mean, mut esum, mut var) = (0.0f64, DVec3::ZERO, 0.0f64, DVec3::ZERO);
-    for (i, (v, diff)) in per_texel.iter().enumerate() {
+    for (&i, (v, diff)) in texels.iter().zip(&per_texel) {
         let w = omega[i % (size * size)];
         wsum += w;
         mean += v.as_dvec3() * w;
@@ -328,10 +397,10 @@ pub fn filter_level(
             }
         })
         .fold(0.0, f64::max);
-    let cube = Cube {
+    let cube = (!subset_only).then(|| Cube {
         size,
         data: per_texel.iter().map(|(v, _)| v.to_array()).collect(),
-    };
+    });
     (cube, est)
 }
 
@@ -388,22 +457,28 @@ pub fn filter_level_to_target(
     target: f64,
     (start, max): (u32, u32),
 ) -> (Cube, LevelReport) {
-    let mut n = start.max(2);
+    let copy = copies_skybox(lobe, level.roughness, level.samples);
+    let key = (lobe, level.size, level.roughness);
+    let mut n = if copy { 0 } else { start.max(2) };
+    // Pilots on the estimate's texels find the count; the level is then filtered once (and
+    // doubled again in the rare case its own estimate, over the whole level's mean, misses).
     loop {
-        let copy = copies_skybox(lobe, level.roughness, level.samples);
-        let n_used = if copy { 0 } else { n };
-        let (cube, est) = filter_level(
-            (lobe, level.size, level.roughness, n_used),
-            src,
-            method,
-            level_key,
-        );
+        // A small level's subset is most of it: filtering it whole costs no more.
+        let pilots = 6 * level.size * level.size >= 4 * 1536;
+        while pilots
+            && !copy
+            && n < max
+            && pilot_estimate((key.0, key.1, key.2, n), src, method, level_key)
+                > target * TARGET_SAFETY
+        {
+            n = (n * 2).min(max);
+        }
+        let (cube, est) = filter_level((key.0, key.1, key.2, n), src, method, level_key);
         if est <= target * TARGET_SAFETY || n >= max || copy {
-            let samples = n_used;
             return (
                 cube,
                 LevelReport {
-                    samples,
+                    samples: n,
                     estimated_rel_rmse: est,
                 },
             );
