@@ -21,4 +21,18 @@ fn main() {
     let src = code::lut(&table, None, GeometryTerm::SmithGgxCorrelated, code::Language::Rust);
     std::fs::write(out.join("brdf_lut.rs"), src).expect("OUT_DIR is writable");
     println!("cargo:rerun-if-changed=build.rs");
+    // `cargo xtask bench` times a default full bake from here (with and without the
+    // build-override above): set IBLBAKE_EXAMPLE_FULL_BAKE to any new value to rerun it.
+    println!("cargo:rerun-if-env-changed=IBLBAKE_EXAMPLE_FULL_BAKE");
+    if std::env::var_os("IBLBAKE_EXAMPLE_FULL_BAKE").is_some() {
+        let sunrise = sky.with_file_name("sunrise.exr");
+        let t = std::time::Instant::now();
+        Bake::new(&sunrise)
+            .out_dir(out.join("full"))
+            .force(true)
+            .run()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        println!("cargo:warning=iblbake: full bake in {ms:.0} ms");
+    }
 }

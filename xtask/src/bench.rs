@@ -116,8 +116,11 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
+    presets(&mut md, runs, &out)?;
+    sizes(&mut md, runs.min(3), &out)?;
     profiles(&mut md, runs, &out)?;
     plan_savings(&mut md, runs, &out)?;
+    build_script(&mut md, runs.min(3))?;
     let _ = writeln!(md);
     for (f, m, ratio) in summary {
         let _ = writeln!(
@@ -301,6 +304,198 @@ Each test scene of `fixtures/scenes` planned (`iblbake plan`) and baked from int
             bytes[i] as f64 / full.1 as f64
         );
         println!("{label}: median {m:.3} s, {} bytes", bytes[i]);
+    }
+    Ok(())
+}
+
+/// A full bake of each fixture at each preset (error targets), runs interleaved.
+fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
+    use iblbake::Quality;
+    let _ = writeln!(
+        md,
+        "\n## Presets\n\nA full bake at each preset, runs interleaved ({runs} each, median). Each preset is an error target on every specular level's estimate (draft 3 %, default 1 %, high 0.3 %), reached from its starting counts by doubling where a pilot on the estimate's texels says so; `samples` is what each level used.\n\n| fixture | preset | median s | specular ms | samples per level |\n|---|---|---|---|---|"
+    );
+    for f in ["sunrise.exr", "interior.exr"] {
+        let input = root().join("fixtures").join(f);
+        let qs = [Quality::Draft, Quality::Default, Quality::High];
+        let mut secs = vec![Vec::new(); qs.len()];
+        let mut spec = vec![Vec::new(); qs.len()];
+        let mut samples = vec![Vec::new(); qs.len()];
+        for _ in 0..runs {
+            for (i, q) in qs.iter().enumerate() {
+                let (s, res) =
+                    time(|| Bake::new(&input).out_dir(out).quality(*q).force(true).run());
+                let res = res.map_err(|e| e.to_string())?;
+                let m = res.manifest.ok_or("a bake without bake.json")?;
+                secs[i].push(s);
+                spec[i].push(m.timings_ms.specular_ms);
+                samples[i] = m
+                    .products
+                    .specular
+                    .map(|c| c.levels.iter().map(|l| l.samples).collect())
+                    .unwrap_or_default();
+            }
+        }
+        for (i, q) in qs.iter().enumerate() {
+            let _ = writeln!(
+                md,
+                "| {f} | {q:?} | {:.3} | {:.0} | {:?} |",
+                median(secs[i].clone()),
+                median(spec[i].clone()),
+                samples[i]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Peak resident memory of the largest child process waited for so far, in bytes.
+fn children_max_rss() -> u64 {
+    // SAFETY: getrusage writes into the zeroed struct it is given.
+    unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_CHILDREN, &mut u);
+        u.ru_maxrss as u64 * 1024
+    }
+}
+
+/// The release CLI on generated inputs of 1k to 8k (sunrise.exr upsampled, its pixels
+/// repeated, so the content is the same at every size): wall time, the steps bake.json
+/// times, and peak memory against the decoded input's size.
+fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
+    crate::run_command(
+        "cargo build --release --bin iblbake",
+        std::process::Command::new("cargo").args(["build", "--release", "--bin", "iblbake"]),
+    )?;
+    let exe = root().join("target/release/iblbake");
+    let src = iblbake::input::load(
+        &root().join("fixtures/sunrise.exr"),
+        iblbake::NonFinitePolicy::Refuse,
+    )
+    .map_err(|e| e.to_string())?
+    .env;
+    let _ = writeln!(
+        md,
+        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. `load` is the rest of the wall time: reading, decoding and validating the EXR, and writing the files. Peak memory is the process's maximum resident set, against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    for k in [1usize, 2, 4, 8] {
+        let (w, h) = (src.width * k, src.height * k);
+        let path = out.join(format!("sunrise-{w}x{h}.exr"));
+        {
+            use exr::prelude::*;
+            let px = |x: usize, y: usize| src.pixels[(y / k) * src.width + x / k];
+            let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+                let v = px(p.x(), p.y());
+                (v[0], v[1], v[2])
+            });
+            let layer = Layer::new(
+                (w, h),
+                LayerAttributes::named("rgb"),
+                Encoding::SMALL_LOSSLESS,
+                channels,
+            );
+            Image::from_layer(layer)
+                .write()
+                .to_file(&path)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        let dir = out.join(format!("size-{k}"));
+        let (mut secs, mut steps) = (Vec::new(), Vec::new());
+        for _ in 0..runs {
+            let (s, status) = time(|| {
+                std::process::Command::new(&exe)
+                    .arg("bake")
+                    .arg(&path)
+                    .arg("-o")
+                    .arg(&dir)
+                    .arg("--force")
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .status()
+            });
+            if !status.map_err(|e| e.to_string())?.success() {
+                return Err(format!("iblbake failed on {}", path.display()));
+            }
+            let j: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(dir.join("bake.json")).map_err(|e| e.to_string())?,
+            )
+            .map_err(|e| e.to_string())?;
+            let t = &j["timings_ms"];
+            let get = |k: &str| t[k].as_f64().unwrap_or(0.0);
+            let all: f64 = t
+                .as_object()
+                .map(|o| o.values().filter_map(|v| v.as_f64()).sum())
+                .unwrap_or(0.0);
+            secs.push(s);
+            steps.push([
+                get("resample_ms"),
+                get("specular_ms"),
+                get("sh9_ms"),
+                all - get("resample_ms") - get("specular_ms") - get("sh9_ms"),
+                1e3 * s - all,
+            ]);
+        }
+        // The run with the median wall time gives the step times.
+        let mut order: Vec<usize> = (0..secs.len()).collect();
+        order.sort_by(|&a, &b| secs[a].total_cmp(&secs[b]));
+        let m = order[order.len() / 2];
+        let [res, spec, sh, other, load] = steps[m];
+        let peak = children_max_rss() as f64;
+        let decoded = (w * h * 12) as f64;
+        let _ = writeln!(
+            md,
+            "| {w}x{h} | {:.3} | {load:.0} | {res:.0} | {spec:.0} | {sh:.0} | {other:.0} | {:.0} | {:.2}x |",
+            secs[m],
+            peak / 1e6,
+            peak / decoded
+        );
+        let _ = std::fs::remove_file(&path);
+    }
+    Ok(())
+}
+
+/// A default full bake of sunrise.exr run from the example crate's build script in a dev
+/// build, with the example's `[profile.dev.build-override] opt-level = 3` and without it
+/// (Cargo's default for build dependencies, opt-level 0), as the script itself times it.
+fn build_script(md: &mut String, runs: usize) -> Result<(), String> {
+    let manifest = root().join("examples/build-script/Cargo.toml");
+    let _ = writeln!(
+        md,
+        "\n## From a build script\n\nA default full bake of sunrise.exr inside `examples/build-script`'s `build.rs` in a dev build (`cargo build`), timed by the script, {runs} runs each, median. Without an override Cargo compiles build dependencies at opt-level 0; the example's Cargo.toml sets `[profile.dev.build-override] opt-level = 3`.\n\n| build dependencies | median bake s |\n|---|---|"
+    );
+    for (label, level) in [
+        ("opt-level 0 (Cargo's default)", "0"),
+        ("opt-level 3 (the example's override)", "3"),
+    ] {
+        let target = root().join(format!("target/bench-build-script-o{level}"));
+        let mut ms = Vec::new();
+        for i in 0..runs {
+            let out = std::process::Command::new("cargo")
+                .arg("build")
+                .arg("--manifest-path")
+                .arg(&manifest)
+                .arg("--target-dir")
+                .arg(&target)
+                .env("CARGO_PROFILE_DEV_BUILD_OVERRIDE_OPT_LEVEL", level)
+                .env("IBLBAKE_EXAMPLE_FULL_BAKE", format!("run-{i}"))
+                .output()
+                .map_err(|e| format!("cargo build of the example: {e}"))?;
+            let text = String::from_utf8_lossy(&out.stderr);
+            let found = text
+                .lines()
+                .find_map(|l| l.split("iblbake: full bake in ").nth(1))
+                .and_then(|r| r.trim_end_matches(" ms").trim().parse::<f64>().ok());
+            match found {
+                Some(v) if out.status.success() => ms.push(v),
+                _ => {
+                    return Err(format!(
+                        "the example's build script did not report a bake:\n{text}"
+                    ))
+                }
+            }
+        }
+        let _ = writeln!(md, "| {label} | {:.2} |", median(ms) / 1e3);
     }
     Ok(())
 }
