@@ -430,11 +430,9 @@ impl Options {
         if p.contains(Products::SHEEN) {
             chains.push((Lobe::Charlie, self.sheen_plan()));
         }
-        let headroom = if self.max_error.is_some() || self.preset_target().is_some() {
-            4.0
-        } else {
-            1.0
-        };
+        // A preset's doublings (up to 4x its counts) still read at lod >= 0 (source_size keeps
+        // one level in hand); --max-error may go much further.
+        let headroom = if self.max_error.is_some() { 4.0 } else { 1.0 };
         for (lobe, plan) in chains {
             for l in plan
                 .iter()

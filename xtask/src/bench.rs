@@ -349,14 +349,29 @@ fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), St
     Ok(())
 }
 
-/// Peak resident memory of the largest child process waited for so far, in bytes.
-fn children_max_rss() -> u64 {
-    // SAFETY: getrusage writes into the zeroed struct it is given.
-    unsafe {
+/// Runs `cmd` (output discarded) and returns whether it succeeded and its peak resident
+/// memory in bytes (the child's own, from wait4).
+fn run_measured(cmd: &mut std::process::Command) -> Result<(bool, u64), String> {
+    let child = cmd
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| e.to_string())?;
+    let pid = child.id() as libc::pid_t;
+    // SAFETY: wait4 reaps the child we spawned and fills the zeroed structs given to it.
+    let (status, rss) = unsafe {
+        let mut status = 0;
         let mut u: libc::rusage = std::mem::zeroed();
-        libc::getrusage(libc::RUSAGE_CHILDREN, &mut u);
-        u.ru_maxrss as u64 * 1024
-    }
+        if libc::wait4(pid, &mut status, 0, &mut u) != pid {
+            return Err("wait4 failed".into());
+        }
+        (status, u.ru_maxrss as u64 * 1024)
+    };
+    std::mem::forget(child);
+    Ok((
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        rss,
+    ))
 }
 
 /// The release CLI on generated inputs of 1k to 8k (sunrise.exr upsampled, its pixels
@@ -401,22 +416,23 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
                 .map_err(|e| format!("{}: {e}", path.display()))?;
         }
         let dir = out.join(format!("size-{k}"));
-        let (mut secs, mut steps) = (Vec::new(), Vec::new());
+        let (mut secs, mut steps, mut peak) = (Vec::new(), Vec::new(), 0u64);
         for _ in 0..runs {
             let (s, status) = time(|| {
-                std::process::Command::new(&exe)
-                    .arg("bake")
-                    .arg(&path)
-                    .arg("-o")
-                    .arg(&dir)
-                    .arg("--force")
-                    .stdout(std::process::Stdio::null())
-                    .stderr(std::process::Stdio::null())
-                    .status()
+                run_measured(
+                    std::process::Command::new(&exe)
+                        .arg("bake")
+                        .arg(&path)
+                        .arg("-o")
+                        .arg(&dir)
+                        .arg("--force"),
+                )
             });
-            if !status.map_err(|e| e.to_string())?.success() {
+            let (ok, rss) = status?;
+            if !ok {
                 return Err(format!("iblbake failed on {}", path.display()));
             }
+            peak = peak.max(rss);
             let j: serde_json::Value = serde_json::from_slice(
                 &std::fs::read(dir.join("bake.json")).map_err(|e| e.to_string())?,
             )
@@ -441,7 +457,7 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
         order.sort_by(|&a, &b| secs[a].total_cmp(&secs[b]));
         let m = order[order.len() / 2];
         let [res, spec, sh, other, load] = steps[m];
-        let peak = children_max_rss() as f64;
+        let peak = peak as f64;
         let decoded = (w * h * 12) as f64;
         let _ = writeln!(
             md,
