@@ -350,28 +350,32 @@ fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), St
 }
 
 /// Runs `cmd` (output discarded) and returns whether it succeeded and its peak resident
-/// memory in bytes (the child's own, from wait4).
+/// memory in bytes: the child's own high-water mark (`VmHWM` in /proc, which starts afresh
+/// at exec), read every 2 ms until it exits. (wait4's `ru_maxrss` would count this process's
+/// memory too, which the child shares until it execs.)
 fn run_measured(cmd: &mut std::process::Command) -> Result<(bool, u64), String> {
-    let child = cmd
+    let mut child = cmd
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .map_err(|e| e.to_string())?;
-    let pid = child.id() as libc::pid_t;
-    // SAFETY: wait4 reaps the child we spawned and fills the zeroed structs given to it.
-    let (status, rss) = unsafe {
-        let mut status = 0;
-        let mut u: libc::rusage = std::mem::zeroed();
-        if libc::wait4(pid, &mut status, 0, &mut u) != pid {
-            return Err("wait4 failed".into());
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&status_file) {
+            if let Some(kb) = text
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = peak.max(kb * 1024);
+            }
         }
-        (status, u.ru_maxrss as u64 * 1024)
-    };
-    std::mem::forget(child);
-    Ok((
-        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        rss,
-    ))
+        if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
+            return Ok((status.success(), peak));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
 }
 
 /// The release CLI on generated inputs of 1k to 8k (sunrise.exr upsampled, its pixels
@@ -391,7 +395,7 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
     .env;
     let _ = writeln!(
         md,
-        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. `load` is the rest of the wall time: reading, decoding and validating the EXR, and writing the files. Peak memory is the process's maximum resident set, against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
+        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. `load` is the rest of the wall time: reading, decoding and validating the EXR, and writing the files. Peak memory is the CLI process's own high-water resident set (`VmHWM`), against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
     );
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
     for k in [1usize, 2, 4, 8] {
