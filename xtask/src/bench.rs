@@ -401,24 +401,9 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
     for k in [1usize, 2, 4, 8] {
         let (w, h) = (src.width * k, src.height * k);
         let path = out.join(format!("sunrise-{w}x{h}.exr"));
-        {
-            use exr::prelude::*;
-            let px = |x: usize, y: usize| src.pixels[(y / k) * src.width + x / k];
-            let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
-                let v = px(p.x(), p.y());
-                (v[0], v[1], v[2])
-            });
-            let layer = Layer::new(
-                (w, h),
-                LayerAttributes::named("rgb"),
-                Encoding::SMALL_LOSSLESS,
-                channels,
-            );
-            Image::from_layer(layer)
-                .write()
-                .to_file(&path)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
-        }
+        crate::write_exr(&path, (w, h), |x, y| {
+            src.pixels[(y / k) * src.width + x / k]
+        })?;
         let dir = out.join(format!("size-{k}"));
         let (mut secs, mut steps, mut peak) = (Vec::new(), Vec::new(), 0u64);
         for _ in 0..runs {

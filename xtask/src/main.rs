@@ -11,6 +11,7 @@ mod engines;
 mod formats;
 mod golden;
 mod oiio;
+mod peers;
 mod test;
 
 fn root() -> PathBuf {
@@ -30,8 +31,9 @@ fn main() {
         Some("golden") => golden::run(&args[1..]),
         Some("engines") => engines::run(&args[1..]),
         Some("formats") => formats::run(&args[1..]),
+        Some("peers") => peers::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | oiio | engines | formats | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | oiio | engines | formats | golden>"
                 .to_string(),
         ),
     };
@@ -97,4 +99,27 @@ pub fn machine() -> String {
         })
         .unwrap_or_else(|| "unknown CPU".into());
     format!("{cores} cores, {model}")
+}
+
+/// Writes a `w x h` RGB float EXR (ZIP, lossless) whose pixel `(x, y)` is `px(x, y)`.
+pub fn write_exr(
+    path: &std::path::Path,
+    (w, h): (usize, usize),
+    px: impl Fn(usize, usize) -> [f32; 3] + Sync,
+) -> Result<(), String> {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let v = px(p.x(), p.y());
+        (v[0], v[1], v[2])
+    });
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named("rgb"),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
