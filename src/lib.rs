@@ -148,12 +148,14 @@ impl std::ops::BitOr for Products {
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Quality {
-    /// Every specular level's estimated error within 3 % (from a quarter of the default samples).
+    /// Every specular level within 3 % relative RMSE (its estimate held to half that), from a
+    /// quarter of the default samples.
     Draft,
-    /// Every specular level's estimated error within 1 % (the documented default).
+    /// Every specular level within 1 % relative RMSE (its estimate held to half that).
     #[default]
     Default,
-    /// Every specular level's estimated error within 0.3 % (from four times the default samples).
+    /// Every specular level within 0.3 % relative RMSE (its estimate held to half that), from
+    /// four times the default samples.
     High,
     /// Brute-force quadrature over every source pixel in f64 (slow; the ground truth).
     Reference,
