@@ -1,20 +1,20 @@
 //! The content-hash cache: a bake's key is the BLAKE3 of the crate version, every option and
-//! the input's bytes (not its path). A bake into a directory whose `bake.json` carries the
+//! the BLAKE3 of the input's bytes (not its path). A bake into a directory whose `bake.json` carries the
 //! same key, with every file it lists present and unchanged, writes nothing.
 
 use crate::bake::Options;
 use std::path::{Path, PathBuf};
 
-/// The cache key of baking `input_bytes` with `opts`, hex.
-pub fn key(input_bytes: &[u8], opts: &Options) -> String {
+/// The cache key of baking the input whose BLAKE3 (hex) is `input_blake3` with `opts`, hex.
+pub fn key(input_blake3: &str, opts: &Options) -> String {
     let mut h = blake3::Hasher::new();
-    h.update(b"iblbake-cache-v1\0");
+    h.update(b"iblbake-cache-v2\0");
     h.update(env!("CARGO_PKG_VERSION").as_bytes());
     h.update(b"\0");
     // Options serialise without the thread count, which does not change the output.
     h.update(serde_json::to_string(opts).unwrap_or_default().as_bytes());
     h.update(b"\0");
-    h.update(input_bytes);
+    h.update(input_blake3.as_bytes());
     h.finalize().to_hex().to_string()
 }
 

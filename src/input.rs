@@ -50,8 +50,8 @@ pub struct Loaded {
     pub env: Environment,
     /// What validation changed.
     pub report: InputReport,
-    /// The file's raw bytes (for hashing).
-    pub bytes: Vec<u8>,
+    /// BLAKE3 of the file's bytes, hex (the bytes themselves are dropped once decoded).
+    pub blake3: String,
 }
 
 impl Environment {
@@ -191,27 +191,68 @@ fn check_size(path: &Path, w: u64, h: u64) -> Result<()> {
 
 /// Reads, decodes and validates an `.hdr` or `.exr` environment (the content decides, not the name).
 pub fn load(path: &Path, policy: NonFinitePolicy) -> Result<Loaded> {
+    let blake3 = hash_file(path)?;
+    load_hashed(path, policy, blake3)
+}
+
+fn read_err(path: &Path, source: std::io::Error) -> Error {
+    Error::Read {
+        path: PathBuf::from(path),
+        source,
+    }
+}
+
+/// BLAKE3 of the file at `path`, hex, read in a stream (never the whole file in memory).
+pub fn hash_file(path: &Path) -> Result<String> {
     if path.is_dir() {
         return Err(decode_err(path, "is a directory, not an image"));
     }
-    let bytes = std::fs::read(path).map_err(|source| Error::Read {
-        path: PathBuf::from(path),
-        source,
+    let file = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
+    let mut h = blake3::Hasher::new();
+    std::io::copy(&mut std::io::BufReader::new(file), &mut h).map_err(|e| read_err(path, e))?;
+    Ok(h.finalize().to_hex().to_string())
+}
+
+/// [`load`] of a file whose BLAKE3 is already known: decoded from a stream, so the file's
+/// bytes and the decoded pixels are never in memory together.
+pub fn load_hashed(path: &Path, policy: NonFinitePolicy, blake3: String) -> Result<Loaded> {
+    if path.is_dir() {
+        return Err(decode_err(path, "is a directory, not an image"));
+    }
+    let file = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
+    let mut env = guarded(path, || {
+        decode_unguarded(path, std::io::BufReader::new(file))
     })?;
-    from_bytes(path, bytes, policy)
+    let report = env.validate(path, policy)?;
+    Ok(Loaded {
+        env,
+        report,
+        blake3,
+    })
 }
 
 /// Decodes and validates bytes already read from `path`.
 pub fn from_bytes(path: &Path, bytes: Vec<u8>, policy: NonFinitePolicy) -> Result<Loaded> {
     let mut env = decode(path, &bytes)?;
+    let blake3 = blake3::hash(&bytes).to_hex().to_string();
+    drop(bytes);
     let report = env.validate(path, policy)?;
-    Ok(Loaded { env, report, bytes })
+    Ok(Loaded {
+        env,
+        report,
+        blake3,
+    })
 }
 
 /// Decodes image bytes (no validation); `path` names the file in errors. A decoder that
 /// panics on damaged data is caught and reported as a decode error.
 pub fn decode(path: &Path, bytes: &[u8]) -> Result<Environment> {
-    std::panic::catch_unwind(|| decode_unguarded(path, bytes)).unwrap_or_else(|_| {
+    guarded(path, || decode_unguarded(path, std::io::Cursor::new(bytes)))
+}
+
+/// Runs a decoder, turning a panic on damaged data into a decode error.
+fn guarded(path: &Path, f: impl FnOnce() -> Result<Environment>) -> Result<Environment> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
         Err(decode_err(
             path,
             "damaged image data (the decoder gave up on it)",
@@ -219,14 +260,20 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<Environment> {
     })
 }
 
-fn decode_unguarded(path: &Path, bytes: &[u8]) -> Result<Environment> {
-    if bytes.is_empty() {
+fn decode_unguarded<R: std::io::BufRead + std::io::Seek>(
+    path: &Path,
+    mut r: R,
+) -> Result<Environment> {
+    let head = r.fill_buf().map_err(|e| read_err(path, e))?;
+    if head.is_empty() {
         return Err(decode_err(path, "file is empty"));
     }
-    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
-        decode_exr(path, bytes)
-    } else if bytes.starts_with(b"#?") {
-        decode_hdr(path, bytes)
+    // A signature split across buffer refills cannot happen: the buffer holds >= 4 bytes
+    // whenever the file does (BufReader's capacity), and a shorter file matches neither.
+    if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        decode_exr(path, r)
+    } else if head.starts_with(b"#?") {
+        decode_hdr(path, r)
     } else {
         Err(decode_err(
             path,
@@ -235,9 +282,9 @@ fn decode_unguarded(path: &Path, bytes: &[u8]) -> Result<Environment> {
     }
 }
 
-fn decode_hdr(path: &Path, bytes: &[u8]) -> Result<Environment> {
+fn decode_hdr<R: std::io::BufRead>(path: &Path, r: R) -> Result<Environment> {
     use image::ImageDecoder;
-    let decoder = image::codecs::hdr::HdrDecoder::new(std::io::Cursor::new(bytes))
+    let decoder = image::codecs::hdr::HdrDecoder::new(r)
         .map_err(|e| decode_err(path, format!("bad Radiance header: {e}")))?;
     let (w, h) = decoder.dimensions();
     check_size(path, w as u64, h as u64)?;
@@ -251,10 +298,11 @@ fn decode_hdr(path: &Path, bytes: &[u8]) -> Result<Environment> {
     })
 }
 
-fn decode_exr(path: &Path, bytes: &[u8]) -> Result<Environment> {
+fn decode_exr<R: std::io::BufRead + std::io::Seek>(path: &Path, mut r: R) -> Result<Environment> {
     use exr::prelude::*;
     // Check the header's claimed size before anything is allocated for pixels.
-    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+    let start = r.stream_position().map_err(|e| read_err(path, e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(&mut r, false)
         .map_err(|e| decode_err(path, format!("bad OpenEXR header: {e}")))?;
     let header = meta
         .headers
@@ -294,7 +342,11 @@ fn decode_exr(path: &Path, bytes: &[u8]) -> Result<Environment> {
         )
         .first_valid_layer()
         .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
+        .from_buffered({
+            r.seek(std::io::SeekFrom::Start(start))
+                .map_err(|e| read_err(path, e))?;
+            r
+        })
         .map_err(|e| decode_err(path, format!("bad OpenEXR data: {e}")))?;
     Ok(image.layer_data.channel_data.pixels)
 }

@@ -330,17 +330,14 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
             reason: "is a directory, not an image".into(),
         });
     }
-    let bytes = std::fs::read(input_path).map_err(|source| Error::Read {
-        path: input_path.to_path_buf(),
-        source,
-    })?;
-    let key = crate::cache::key(&bytes, opts);
+    let input_hash = input::hash_file(input_path)?;
+    let key = crate::cache::key(&input_hash, opts);
     if !force {
         if let Some((files, m)) = crate::cache::lookup(out_dir, &key) {
             return Ok(cached_outputs(files, &m));
         }
     }
-    let loaded = input::from_bytes(input_path, bytes, opts.nonfinite)?;
+    let loaded = input::load_hashed(input_path, opts.nonfinite, input_hash)?;
     let baked = bake::bake(&loaded.env, opts)?;
     write(input_path, &loaded, &baked, out_dir, opts, key)
 }
@@ -553,7 +550,7 @@ pub fn write(
             path: input_path.display().to_string(),
             width: env.width,
             height: env.height,
-            blake3: hash(&loaded.bytes),
+            blake3: loaded.blake3.clone(),
             min,
             max,
             mean: env.mean(),
