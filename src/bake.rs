@@ -406,6 +406,27 @@ pub fn source_size(size: usize, source_width: usize, finest_sample: f64) -> usiz
 }
 
 impl Options {
+    /// The relative RMSE every filtered level of the `lobe` chain is held to (its estimate to
+    /// half of it): `--max-error`, else the preset's target for GGX, else the sheen chain's
+    /// target under `default` and `high`; `None` for fixed work (`--samples`, `draft` sheen)
+    /// and under the reference quality.
+    pub fn error_target(&self, lobe: Lobe) -> Option<f64> {
+        if self.quality == Quality::Reference {
+            return None;
+        }
+        match (self.max_error, lobe) {
+            (Some(t), _) => Some(t),
+            // The sheen chain's low-roughness levels (a thin ring) need more samples than the
+            // GGX counts give: each level doubles until its estimate meets the sheen target.
+            (None, Lobe::Charlie) => match self.quality {
+                Quality::Default => Some(SHEEN_TARGET),
+                Quality::High => Some(SHEEN_TARGET / 2.0),
+                _ => None,
+            },
+            (None, Lobe::Ggx) => self.preset_target(),
+        }
+    }
+
     /// The preset's error target for the specular chain, when it applies: not under
     /// `--max-error` (which replaces it) nor with `--samples` (fixed work).
     pub fn preset_target(&self) -> Option<f64> {
@@ -559,21 +580,9 @@ fn filter_chain(
     Vec<specular::LevelReport>,
 ) {
     let method = opts.method();
-    // The sheen chain's low-roughness levels (a thin ring) need more samples than the GGX
-    // counts give: without --max-error, each level doubles its samples from the preset's
-    // count until its own estimate meets the preset's sheen target.
-    let sheen_target = match opts.quality {
-        Quality::Default => Some((SHEEN_TARGET, 1)),
-        Quality::High => Some((SHEEN_TARGET / 2.0, 1)),
-        Quality::Draft | Quality::Reference => None,
-    };
-    let target = match (opts.max_error, lobe) {
-        (Some(t), _) => Some((t, 4)),
-        (None, Lobe::Charlie) => sheen_target,
-        // A preset is an error target reached from its own sample counts, unless the counts
-        // were given (`--samples`: fixed work).
-        (None, Lobe::Ggx) => opts.preset_target().map(|t| (t, 1)),
-    };
+    // Under --max-error a level starts from a quarter of its planned count.
+    let divide = if opts.max_error.is_some() { 4 } else { 1 };
+    let target = opts.error_target(lobe).map(|t| (t, divide));
     let levels: Vec<(Cube, specular::LevelReport)> = match target {
         _ if opts.quality == Quality::Reference => plan
             .iter()

@@ -220,6 +220,9 @@ pub struct SpecularInfo {
     pub cube: CubeInfo,
     /// Every level's roughness and samples.
     pub levels: Vec<LevelInfo>,
+    /// The relative RMSE every filtered level was held to, its estimate to half of it
+    /// (`null`: fixed samples, or the reference).
+    pub error_target: Option<f64>,
     /// Method summary.
     pub method: String,
 }

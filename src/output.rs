@@ -447,6 +447,7 @@ pub fn write(
             continue;
         };
         let info = SpecularInfo {
+            error_target: opts.error_target(lobe),
             cube: cube(
                 &mut st,
                 product,

@@ -147,3 +147,43 @@ fn presets_hold_their_error_targets_with_a_window_of_38000_bright_pixels() {
     assert_eq!(bright.pixels.len(), 38_000, "every window pixel is bright");
     check("big window", &env, 128);
 }
+
+#[test]
+fn bake_json_states_the_target_each_level_was_held_to() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = Options {
+        products: Products::SPECULAR,
+        size: 32,
+        ..Options::default()
+    };
+    let run = |opts: Options, sub: &str| {
+        iblbake::Bake::new(fixture("studio.exr"))
+            .out_dir(dir.path().join(sub))
+            .options(opts)
+            .run()
+            .unwrap()
+            .manifest
+            .unwrap()
+            .products
+            .specular
+            .unwrap()
+    };
+    let preset = run(small.clone(), "preset");
+    assert_eq!(preset.error_target, Some(0.01));
+    for l in preset.levels.iter().filter(|l| l.filtered) {
+        assert!(
+            l.estimated_rel_rmse <= 0.5 * 0.01,
+            "level {}: estimate {}",
+            l.level,
+            l.estimated_rel_rmse
+        );
+    }
+    let fixed = run(
+        Options {
+            samples: Some(vec![0, 64, 64]),
+            ..small
+        },
+        "fixed",
+    );
+    assert_eq!(fixed.error_target, None, "--samples is fixed work");
+}
