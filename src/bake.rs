@@ -442,6 +442,9 @@ impl Options {
     /// times the plan); 0 when a filtered level reads the finest level whatever its sample.
     pub fn finest_sample(&self) -> f64 {
         use std::f64::consts::PI;
+        if !self.method().filtered {
+            return 0.0;
+        }
         let p = self.products_to_bake();
         let mut finest = f64::INFINITY;
         let mut chains = Vec::new();
@@ -459,9 +462,6 @@ impl Options {
                 .iter()
                 .filter(|l| !specular::copies_skybox(lobe, l.roughness, l.samples))
             {
-                if !self.method().filtered {
-                    return 0.0;
-                }
                 let n = headroom * l.samples.max(2) as f64;
                 let r = l.roughness as f64;
                 // 1 / (n pdf_max): GGX's reflected pdf peaks at 1 / (4 pi alpha^2) (l = n),

@@ -37,33 +37,18 @@ pub fn texel_dir(face: usize, n: usize, col: usize, row: usize) -> Vec3 {
 /// Face and face coordinates `(sc, tc)` of a (non-zero) direction; ties go to X, then Y.
 #[inline(always)]
 pub fn dir_to_face(d: Vec3) -> (usize, f32, f32) {
-    let (ax, ay, az) = (d.x.abs(), d.y.abs(), d.z.abs());
-    if ax >= ay && ax >= az {
-        let inv = 1.0 / ax;
-        if d.x > 0.0 {
-            (0, -d.z * inv, -d.y * inv)
-        } else {
-            (1, d.z * inv, -d.y * inv)
-        }
-    } else if ay >= az {
-        let inv = 1.0 / ay;
-        if d.y > 0.0 {
-            (2, d.x * inv, d.z * inv)
-        } else {
-            (3, d.x * inv, -d.z * inv)
-        }
-    } else {
-        let inv = 1.0 / az;
-        if d.z > 0.0 {
-            (4, d.x * inv, -d.y * inv)
-        } else {
-            (5, -d.x * inv, -d.y * inv)
-        }
-    }
+    let (face, sc, tc) = dir_to_face_lanes(d.x, d.y, d.z);
+    (face as usize, sc, tc)
 }
 
-/// [`dir_to_face`] without branches, for loops that should vectorise: face (as `u32`) and
-/// face coordinates of a (non-zero) direction; the same ties and the same bits.
+/// Index into a face `n` wide of face coordinate `c` (clamped to the face).
+#[inline]
+pub fn coord_to_texel(n: usize, c: f32) -> usize {
+    coord_to_texel_lanes(n, c) as usize
+}
+
+/// [`dir_to_face`]'s face (as `u32`) and face coordinates, without branches so loops over
+/// it vectorise.
 #[inline(always)]
 pub fn dir_to_face_lanes(x: f32, y: f32, z: f32) -> (u32, f32, f32) {
     let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
@@ -117,18 +102,12 @@ pub fn dir_to_face_lanes(x: f32, y: f32, z: f32) -> (u32, f32, f32) {
     (face, sn * inv, tn * inv)
 }
 
-/// [`coord_to_texel`] for loops that should vectorise (the same index for finite `c`).
+/// [`coord_to_texel`] as a `u32`, without branches so loops over it vectorise.
 #[inline(always)]
 pub fn coord_to_texel_lanes(n: usize, c: f32) -> u32 {
     let f = ((c + 1.0) * 0.5 * n as f32).max(0.0).min(n as f32 - 0.5);
     // SAFETY: f is in [0, n - 0.5] (`max` turns a NaN into 0), so it fits a u32.
     unsafe { f.to_int_unchecked::<u32>() }
-}
-
-/// Index into a face `n` wide of face coordinate `c` (clamped to the face).
-#[inline]
-pub fn coord_to_texel(n: usize, c: f32) -> usize {
-    (((c + 1.0) * 0.5 * n as f32) as isize).clamp(0, n as isize - 1) as usize
 }
 
 /// Index in [`Cube::data`] of the texel that direction `d` falls in.

@@ -172,9 +172,8 @@ impl Quadrature {
             xi_of(FRAC_PI_4 + 0.5 * theta_v),
         );
         // Smith's view term, the same for every node of this texel (as v_smith_correlated
-        // computes it).
-        let sa2 = (alpha * alpha).max(brdf::ALPHA_MIN * brdf::ALPHA_MIN);
-        let view = (nv * nv * (1.0 - sa2) + sa2).sqrt();
+        // computes it; alpha is already at least ALPHA_MIN).
+        let view = (nv * nv * (1.0 - a2) + a2).sqrt();
         // (f_s / F) n.l / pdf and its Fresnel split at half vector (θh from xi, cos φ).
         let weight = |cos_h: f64, sin_h: f64, cos_phi: f64| -> [f64; 2] {
             let vh = sv * sin_h * cos_phi + nv * cos_h;
@@ -184,7 +183,7 @@ impl Quadrature {
             }
             let g2 = match g {
                 GeometryTerm::SmithGgxCorrelated => {
-                    let gl = nv * (nl * nl * (1.0 - sa2) + sa2).sqrt();
+                    let gl = nv * (nl * nl * (1.0 - a2) + a2).sqrt();
                     4.0 * nv * nl * (0.5 / (nl * view + gl))
                 }
                 GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha),

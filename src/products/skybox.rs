@@ -118,12 +118,13 @@ impl Grid<'_> {
             let table = &self.phis[&su];
             let dphi = 2.0 * PI / (w * su) as f64;
             let sv = self.split_v;
-            // Each sub-row's solid angle per sub-cell.
-            let omega: Vec<f64> = (0..sv)
+            // Each sub-row's centre (sin, cos) and its sub-cells' solid angle.
+            let sub_rows: Vec<(f32, f32, f64)> = (0..sv)
                 .map(|a| {
                     let ta = t0 + dtheta * a as f64 / sv as f64;
                     let tb = t0 + dtheta * (a + 1) as f64 / sv as f64;
-                    dphi * (ta.cos() - tb.cos())
+                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
+                    (st as f32, ct as f32, dphi * (ta.cos() - tb.cos()))
                 })
                 .collect();
             for &(c0, c1) in &runs {
@@ -132,11 +133,7 @@ impl Grid<'_> {
                 // Sub-row a's texels at texel[a * len..(a + 1) * len].
                 texel.resize(sv * len, 0u32);
                 let (cos, sin) = (&table.cos[k0..k1], &table.sin[k0..k1]);
-                for (a, out) in texel.chunks_mut(len).enumerate() {
-                    let ta = t0 + dtheta * a as f64 / sv as f64;
-                    let tb = t0 + dtheta * (a + 1) as f64 / sv as f64;
-                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
-                    let (st, ct) = (st as f32, ct as f32);
+                for (out, &(st, ct, _)) in texel.chunks_mut(len).zip(&sub_rows) {
                     for ((t, &cp), &sp) in out.iter_mut().zip(cos).zip(sin) {
                         let (f, sc, tc) = cube::dir_to_face_lanes(st * cp, ct, st * sp);
                         let k = cube::coord_to_texel_lanes(n, tc) * n as u32
@@ -162,7 +159,7 @@ impl Grid<'_> {
                     };
                     let j0 = col * su - k0;
                     let (mut run, mut om) = (texel[j0], 0.0f64);
-                    for (a, &oa) in omega.iter().enumerate() {
+                    for (a, &(_, _, oa)) in sub_rows.iter().enumerate() {
                         for &k in &texel[a * len + j0..a * len + j0 + su] {
                             if k == run {
                                 om += oa;
