@@ -22,11 +22,6 @@ pub fn luminance(p: [f32; 3]) -> f64 {
     0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
 }
 
-/// The first pixel's direction (for a tile whose energy sums to zero).
-fn pixels_dir(set: &BrightSet, pixels: &[u32]) -> glam::DVec3 {
-    set.pixels[pixels[0] as usize].dir.as_dvec3()
-}
-
 /// One source pixel integrated exactly.
 #[derive(Clone, Debug)]
 pub struct BrightPixel {
@@ -100,7 +95,8 @@ impl BrightSet {
                         moment[c] += dir * e[c];
                     }
                 }
-                let dir = centre.normalize_or(pixels_dir(self, &pixels));
+                // A tile whose energy sums to zero takes its first pixel's direction.
+                let dir = centre.normalize_or(self.pixels[pixels[0] as usize].dir.as_dvec3());
                 // The farthest pixel centre, plus half of that pixel's diagonal.
                 let radius = pixels
                     .iter()

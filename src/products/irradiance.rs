@@ -32,7 +32,12 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
     let inv_pi = std::f32::consts::FRAC_1_PI;
     // A tile wholly above a texel's horizon gives `moment . d / pi` exactly (the cosine is
     // linear there); one wholly below gives nothing; the rest go pixel by pixel.
-    let tiles = &bright.tiles;
+    // Per tile: (sin, cos) of its radius.
+    let tiles: Vec<_> = bright
+        .tiles
+        .iter()
+        .map(|t| (t, t.radius.min(std::f32::consts::PI).sin_cos()))
+        .collect();
     Cube::from_fn(size, |face, col, row| {
         let d = cube::texel_dir(face, size, col, row);
         let (mut acc, mut wsum) = (glam::DVec3::ZERO, 0.0f64);
@@ -45,16 +50,15 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
             }
         }
         let mut e = (acc / wsum).as_vec3();
-        for t in tiles {
+        for &(t, (sin_r, cos_r)) in &tiles {
             let c = d.dot(t.dir).clamp(-1.0, 1.0);
-            let (sin_r, cos_r) = t.radius.min(std::f32::consts::PI).sin_cos();
-            // sin of the tile's nearest and farthest elevation above the horizon.
+            // cos of the angle from d to the tile's farthest and nearest points.
             let s_theta = (1.0 - c * c).max(0.0).sqrt();
             let lowest = c * cos_r - s_theta * sin_r; // cos(angle + radius)
             let highest = c * cos_r + s_theta * sin_r; // cos(angle - radius), radius < angle
             if lowest > 0.0 {
                 e += Vec3::new(t.moment[0].dot(d), t.moment[1].dot(d), t.moment[2].dot(d)) * inv_pi;
-            } else if highest < 0.0 && t.radius < c.acos() {
+            } else if highest < 0.0 && c < cos_r {
                 continue;
             } else {
                 for &k in &t.pixels {
