@@ -10,6 +10,7 @@ use crate::input::{Environment, NonFinitePolicy};
 use crate::products::{irradiance, lut, sh9, skybox, specular};
 use crate::profile::Profile;
 use crate::sampling::Sequence;
+use crate::sun::{self, Sun, SunMode};
 use crate::{GeometryTerm, OutputFormat, Precision, Products, Quality};
 use std::time::Instant;
 
@@ -78,6 +79,14 @@ pub struct Options {
     pub geometry: GeometryTerm,
     /// NaN/Inf input policy.
     pub nonfinite: NonFinitePolicy,
+    /// Yaw of the environment about +Y in degrees (right-hand rule), applied before anything
+    /// else (`--rotate`; see `iblbake::input::rotate`).
+    pub rotate_deg: f64,
+    /// What to do with the environment's sun (`--extract-sun`, `--keep-sun`).
+    pub sun: SunMode,
+    /// The sun's direction, when the user gives it (`--sun-direction`): the bright region
+    /// nearest to it is the sun.
+    pub sun_direction: Option<[f64; 3]>,
     /// Also write lat-long EXR views (at the input's resolution) of the skybox's level 0 and
     /// of every specular level (EXR output only).
     pub latlong: bool,
@@ -124,6 +133,9 @@ impl Default for Options {
             lut_samples: None,
             geometry: GeometryTerm::SmithGgxCorrelated,
             nonfinite: NonFinitePolicy::Refuse,
+            rotate_deg: 0.0,
+            sun: SunMode::Off,
+            sun_direction: None,
             latlong: false,
             scene_plan: None,
             threads: None,
@@ -204,6 +216,21 @@ impl Options {
         }
         if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
             return bad("--lod-bias and --bright-factor must be finite".into());
+        }
+        if !self.rotate_deg.is_finite() {
+            return bad("--rotate must be a finite number of degrees".into());
+        }
+        if let Some(d) = self.sun_direction {
+            let v = glam::DVec3::from_array(d);
+            if !v.is_finite() || v.length() < 1e-9 {
+                return bad(format!(
+                    "--sun-direction {},{},{} is not a direction (three finite numbers, not all 0)",
+                    d[0], d[1], d[2]
+                ));
+            }
+            if self.sun == SunMode::Off {
+                return bad("--sun-direction names the sun for --extract-sun or --keep-sun; pass one of them".into());
+            }
         }
         if let Some(e) = self.max_error {
             if !(e > 0.0 && e < 1.0) {
@@ -386,6 +413,8 @@ pub struct Baked {
     pub lut: Option<lut::Lut>,
     /// The bright set the filters integrated exactly.
     pub bright: Option<BrightSet>,
+    /// The sun, when asked for (`Options::sun`), as found before the bake.
+    pub sun: Option<Sun>,
     /// Time per step.
     pub timings: Timings,
 }
@@ -498,10 +527,47 @@ pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Sen
     }
 }
 
-/// Bakes the products `opts` asks for from `env` (already validated).
+/// The environment a bake works from: the input turned by `Options::rotate_deg`, with its sun
+/// found and (under [`SunMode::Extract`]) removed.
+pub struct Prepared {
+    /// The environment to bake, when it differs from the input.
+    pub env: Option<Environment>,
+    /// The sun's description, when one was asked for.
+    pub sun: Option<Sun>,
+}
+
+/// Applies `opts`'s rotation and sun handling to `env`. No sun where one was asked for is
+/// [`Error::NoSun`], with the reason.
+pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
+    let rotated = crate::input::rotate::yaw(env, opts.rotate_deg);
+    let base = rotated.as_ref().unwrap_or(env);
+    let direction = opts.sun_direction.map(glam::DVec3::from_array);
+    match sun::extract(base, opts.sun, direction) {
+        Ok(None) => Ok(Prepared {
+            env: rotated,
+            sun: None,
+        }),
+        Ok(Some((sun, filled))) => Ok(Prepared {
+            env: filled.or(rotated),
+            sun: Some(sun),
+        }),
+        Err(reason) => Err(Error::NoSun {
+            path: std::path::PathBuf::from("the environment"),
+            reason,
+        }),
+    }
+}
+
+/// Bakes the products `opts` asks for from `env` (already validated), after its rotation and
+/// sun handling ([`prepare`]).
 pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
     opts.validate()?;
-    with_threads(opts.threads, || bake_inner(env, opts))
+    with_threads(opts.threads, || {
+        let prepared = prepare(env, opts)?;
+        let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts)?;
+        baked.sun = prepared.sun;
+        Ok(baked)
+    })
 }
 
 fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
@@ -744,6 +810,7 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         sh9: sh,
         lut: lut_out,
         bright,
+        sun: None,
         timings,
     })
 }

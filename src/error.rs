@@ -35,6 +35,14 @@ pub enum Error {
         /// The value found.
         value: f32,
     },
+    /// A sun was asked for (`--extract-sun`, `--keep-sun`) and the environment has none.
+    #[error("{path}: no sun to extract: {reason}; bake without --extract-sun/--keep-sun, or name it with --sun-direction")]
+    NoSun {
+        /// The file.
+        path: PathBuf,
+        /// Why no region qualified.
+        reason: String,
+    },
     /// An option is out of range or contradicts another.
     #[error("invalid option: {0}")]
     Option(String),

@@ -44,6 +44,7 @@ pub mod sampling;
 pub mod scene;
 pub mod sh;
 pub mod stats;
+pub mod sun;
 
 pub use bake::{Baked, Options};
 pub use encode::Precision;
@@ -51,6 +52,7 @@ pub use error::{Error, Result};
 pub use input::{Environment, NonFinitePolicy};
 pub use products::lut::GeometryTerm;
 pub use profile::Profile;
+pub use sun::SunMode;
 
 use std::path::{Path, PathBuf};
 
@@ -295,6 +297,26 @@ impl Bake {
     /// Sets the zstd level of KTX2 supercompression (`None`: none).
     pub fn zstd(mut self, level: Option<i32>) -> Self {
         self.options.zstd = level;
+        self
+    }
+
+    /// Finds the environment's sun and describes it in bake.json and sh9.rs;
+    /// [`SunMode::Extract`] also bakes every product without it (see `iblbake::sun`).
+    pub fn extract_sun(mut self, mode: SunMode) -> Self {
+        self.options.sun = mode;
+        self
+    }
+
+    /// Takes the sun as the bright region nearest to `direction` (world frame, after the
+    /// rotation) instead of the most energetic one.
+    pub fn sun_direction(mut self, direction: [f64; 3]) -> Self {
+        self.options.sun_direction = Some(direction);
+        self
+    }
+
+    /// Turns the environment by `degrees` about +Y (right-hand rule) before anything else.
+    pub fn rotate(mut self, degrees: f64) -> Self {
+        self.options.rotate_deg = degrees;
         self
     }
 

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use iblbake::{
     bake::Options, encode::code::Language, encode::Precision, output, sampling::Sequence,
-    GeometryTerm, NonFinitePolicy, OutputFormat, Products, Profile, Quality,
+    GeometryTerm, NonFinitePolicy, OutputFormat, Products, Profile, Quality, SunMode,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -110,6 +110,21 @@ enum Command {
         /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
         #[arg(long)]
         replace_nonfinite: bool,
+        /// Turn the environment by this many degrees about +Y (right-hand rule) before
+        /// anything else.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        rotate: f64,
+        /// Find the sun, describe it (bake.json, sh9.rs, sun.h) as a light, and bake every
+        /// product without it.
+        #[arg(long, conflicts_with = "keep_sun")]
+        extract_sun: bool,
+        /// Find and describe the sun, but leave it in the products.
+        #[arg(long)]
+        keep_sun: bool,
+        /// The sun is the bright region nearest to this direction X,Y,Z (world frame, +Y up,
+        /// after --rotate); needs --extract-sun or --keep-sun.
+        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+        sun_direction: Option<Vec<f64>>,
         /// Also write lat-long EXR views of the skybox and each specular level (EXR output).
         #[arg(long)]
         latlong: bool,
@@ -241,6 +256,10 @@ fn run(cmd: Command) -> Result<(), String> {
             precision,
             zstd,
             replace_nonfinite,
+            rotate,
+            extract_sun,
+            keep_sun,
+            sun_direction,
             latlong,
             threads,
             force,
@@ -289,6 +308,13 @@ fn run(cmd: Command) -> Result<(), String> {
                 } else {
                     NonFinitePolicy::Refuse
                 },
+                rotate_deg: rotate,
+                sun: match (extract_sun, keep_sun) {
+                    (true, _) => SunMode::Extract,
+                    (_, true) => SunMode::Keep,
+                    _ => SunMode::Off,
+                },
+                sun_direction: sun_direction.map(|v| [v[0], v[1], v[2]]),
                 latlong,
                 threads,
                 ..base
@@ -520,6 +546,24 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             i.bright.as_ref().map_or(0, |b| b.count)
         );
     }
+    if let Some(info) = &m.sun {
+        let s = &info.sun;
+        println!(
+            "sun {}: direction ({:.4}, {:.4}, {:.4}) (azimuth {:.2}, elevation {:.2} degrees), radius {:.3} degrees, E_sun ({:.4e}, {:.4e}, {:.4e}), {:.1} % of the energy{}",
+            if s.removed { "extracted" } else { "described, kept in the IBL" },
+            s.direction[0],
+            s.direction[1],
+            s.direction[2],
+            s.azimuth_deg,
+            s.elevation_deg,
+            s.angular_radius_deg,
+            s.irradiance[0],
+            s.irradiance[1],
+            s.irradiance[2],
+            100.0 * s.energy_share,
+            if s.removed { " removed" } else { "" }
+        );
+    }
     if let Some(s) = &m.products.specular {
         for l in &s.levels {
             println!(
@@ -543,11 +587,16 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             continue;
         };
         eprintln!(
-            "warning: {name}: {} values above {} clamped by --precision {}, removing {:.3} % of the product's energy; --precision float32 keeps it",
+            "warning: {name}: {} values above {} clamped by --precision {}, removing {:.3} % of the product's energy; --precision float32 keeps it{}",
             c.values,
             c.format_max[0],
             m.options.precision.name(),
-            100.0 * c.energy_share
+            100.0 * c.energy_share,
+            if m.sun.as_ref().is_some_and(|s| s.sun.removed) {
+                ""
+            } else {
+                ", or --extract-sun takes the sun out as a light"
+            }
         );
     }
     if m.options.profile != Profile::Default {

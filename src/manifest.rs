@@ -20,6 +20,9 @@ pub struct Manifest {
     pub input: Option<InputInfo>,
     /// Every option of the bake.
     pub options: Options,
+    /// The environment's sun (`--extract-sun`, `--keep-sun`): how it was found, the light an
+    /// engine sets from it, and whether the products hold it (`null` when not asked for).
+    pub sun: Option<SunInfo>,
     /// Each product made, with its files.
     pub products: ProductsInfo,
     /// Extra files the engine profile wrote (Filament's `sh.txt`).
@@ -81,12 +84,23 @@ pub struct Conventions {
     pub sheen_integral: &'static str,
     /// The LUT's third channel (when the sheen chain is baked).
     pub lut_sheen_channel: &'static str,
+    /// How the products' world frame relates to the input's (`--rotate`).
+    pub input_rotation: String,
 }
 
 impl Conventions {
-    /// The conventions of a bake for `profile`.
-    pub fn of(profile: crate::Profile) -> Self {
+    /// The conventions of a bake with `opts` (its profile and rotation).
+    pub fn of(opts: &Options) -> Self {
+        let profile = opts.profile;
         Conventions {
+            input_rotation: if opts.rotate_deg == 0.0 {
+                "none: the products' world frame is the input's".into()
+            } else {
+                format!(
+                    "the input turned by {} degrees about +Y (right-hand rule) before baking: a feature at input azimuth phi = atan2(z, x) is at phi - {} degrees in every product",
+                    opts.rotate_deg, opts.rotate_deg
+                )
+            },
             cube_profile: profile.name(),
             cube_orientation: profile.orientation(),
             roughness_mapping: profile.roughness_mapping(),
@@ -112,8 +126,19 @@ impl Default for Conventions {
             lut_axes: "column i: n.v = (i+0.5)/W; row j: r = (j+0.5)/H; R = A (scale of F0), G = B (bias)",
             sheen_integral: "∫ L(l) D_charlie(h) max(n.l,0) dl / ∫ D_charlie(h) max(n.l,0) dl, n = v = d; D_charlie = (2 + 1/alpha) sin(θh)^(1/alpha) / 2pi (Estevez & Kulla 2017), alpha = sheen r^2, r_k = k / (levels - 1)",
             lut_sheen_channel: crate::products::lut::SHEEN_CHANNEL,
+            input_rotation: "none: the products' world frame is the input's".into(),
         }
     }
+}
+
+/// The sun's description and the code files that carry it.
+#[derive(Clone, Debug, Serialize)]
+pub struct SunInfo {
+    /// The description (see `iblbake::sun::Sun`).
+    #[serde(flatten)]
+    pub sun: crate::sun::Sun,
+    /// `sun.h` (and `sh9.rs` when SH9 was baked, which carries the same constants).
+    pub files: Vec<FileInfo>,
 }
 
 /// The source environment.

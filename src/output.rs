@@ -338,7 +338,13 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
         }
     }
     let loaded = input::load_hashed(input_path, opts.nonfinite, input_hash)?;
-    let baked = bake::bake(&loaded.env, opts)?;
+    let baked = bake::bake(&loaded.env, opts).map_err(|e| match e {
+        Error::NoSun { reason, .. } => Error::NoSun {
+            path: input_path.to_path_buf(),
+            reason,
+        },
+        e => e,
+    })?;
     write(input_path, &loaded, &baked, out_dir, opts, key)
 }
 
@@ -489,7 +495,7 @@ pub fn write(
         )?);
     }
     if let Some(sh) = &baked.sh9 {
-        let code = encode::code::sh9_rust(sh).into_bytes();
+        let code = encode::code::sh9_rust(sh, baked.sun.as_ref()).into_bytes();
         st.add("sh9.rs", &code)?;
         products.sh9 = Some(Sh9Info {
             sh: sh.clone(),
@@ -502,6 +508,18 @@ pub fn write(
                 levels: "-".into(),
                 blake3: hash(&code),
             }],
+        });
+    }
+    let mut sun_files = Vec::new();
+    if let Some(sun) = &baked.sun {
+        let code = encode::code::sun(sun, encode::code::Language::C).into_bytes();
+        st.add("sun.h", &code)?;
+        sun_files.push(FileInfo {
+            path: "sun.h".into(),
+            container: "c",
+            format: "C constants sun_direction, sun_angular_radius, sun_irradiance, sun_mean_radiance".into(),
+            levels: "-".into(),
+            blake3: hash(&code),
         });
     }
     if let Some(lut) = &baked.lut {
@@ -546,7 +564,7 @@ pub fn write(
     let manifest = Manifest {
         tool: Tool::default(),
         cache_key,
-        conventions: Conventions::of(opts.profile),
+        conventions: Conventions::of(opts),
         input: Some(InputInfo {
             path: input_path.display().to_string(),
             width: env.width,
@@ -564,6 +582,10 @@ pub fn write(
             }),
         }),
         options: opts.clone(),
+        sun: baked.sun.clone().map(|sun| SunInfo {
+            sun,
+            files: sun_files,
+        }),
         products,
         profile_files,
         overflow_clamped: clamped,

@@ -3,6 +3,7 @@
 
 use crate::products::lut::{GeometryTerm, Lut};
 use crate::products::sh9::Sh9;
+use crate::sun::Sun;
 use std::fmt::Write;
 
 /// A language to emit.
@@ -89,8 +90,40 @@ fn rust_coeffs(s: &mut String, name: &str, doc: &str, c: &[[f64; 3]; 9]) {
     let _ = writeln!(s, "];");
 }
 
-/// SH9 coefficients as Rust constants.
-pub fn sh9_rust(sh: &Sh9) -> String {
+/// The sun's description as source code in `lang`: direction, angular radius, `E_sun` and
+/// mean radiance, with what each means in comments.
+pub fn sun(sun: &Sun, lang: Language) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "// The environment's sun, described by iblbake {} ({} from the IBL).", env!("CARGO_PKG_VERSION"), if sun.removed { "removed" } else { "not removed" });
+    let _ = writeln!(s, "// Direction: unit vector towards the sun, world frame (+Y up). Irradiance: E_sun, what it gives a");
+    let _ = writeln!(s, "// surface facing it, per RGB channel in the input's units (a directional light's illuminance).");
+    let _ = writeln!(s, "// Mean radiance: of the uniform disc of SUN_ANGULAR_RADIUS (radians) that gives E_sun.");
+    let v3 = |v: [f64; 3]| v.map(|x| x as f32);
+    let d = v3(sun.direction);
+    let e = v3(sun.irradiance);
+    let l = v3(sun.mean_radiance);
+    let r = sun.radius() as f32;
+    match lang {
+        Language::Rust => {
+            let _ = writeln!(s, "pub const SUN_DIRECTION: [f32; 3] = [{:?}, {:?}, {:?}];", d[0], d[1], d[2]);
+            let _ = writeln!(s, "pub const SUN_ANGULAR_RADIUS: f32 = {r:?};");
+            let _ = writeln!(s, "pub const SUN_IRRADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];", e[0], e[1], e[2]);
+            let _ = writeln!(s, "pub const SUN_MEAN_RADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];", l[0], l[1], l[2]);
+            let _ = writeln!(s, "pub const SUN_REMOVED: bool = {};", sun.removed);
+        }
+        Language::C => {
+            let _ = writeln!(s, "static const float sun_direction[3] = {{{:e}f, {:e}f, {:e}f}};", d[0], d[1], d[2]);
+            let _ = writeln!(s, "static const float sun_angular_radius = {r:e}f;");
+            let _ = writeln!(s, "static const float sun_irradiance[3] = {{{:e}f, {:e}f, {:e}f}};", e[0], e[1], e[2]);
+            let _ = writeln!(s, "static const float sun_mean_radiance[3] = {{{:e}f, {:e}f, {:e}f}};", l[0], l[1], l[2]);
+            let _ = writeln!(s, "#define SUN_REMOVED {}", u8::from(sun.removed));
+        }
+    }
+    s
+}
+
+/// SH9 coefficients as Rust constants, and the sun's when one was described.
+pub fn sh9_rust(sh: &Sh9, sun_desc: Option<&Sun>) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "// SH9 baked by iblbake {}. Basis (no Condon-Shortley phase, three.js order) on the world direction (x, y, z), +Y up:", env!("CARGO_PKG_VERSION"));
     let _ = writeln!(s, "// 0.282095, 0.488603 y, 0.488603 z, 0.488603 x, 1.092548 xy, 1.092548 yz, 0.315392 (3z^2 - 1), 1.092548 xz, 0.546274 (x^2 - y^2).");
@@ -113,5 +146,8 @@ pub fn sh9_rust(sh: &Sh9) -> String {
         &format!("Irradiance, windowed w_l = exp(-gamma l (l + 1)) with gamma = {} so it never goes negative.", sh.windowed.gamma),
         &sh.windowed.irradiance,
     );
+    if let Some(d) = sun_desc {
+        s.push_str(&sun(d, Language::Rust));
+    }
     s
 }

@@ -1,6 +1,11 @@
 //! Loading and validating the lat-long environment (.hdr, .exr), and the bad-texel policy:
 //! negative values are clamped to 0 and counted; NaN/Inf are refused (first pixel named)
 //! unless [`NonFinitePolicy::Replace`] is chosen, which replaces them with 0 and counts them.
+//!
+//! - this file: decoding, validation and the [`Environment`] itself;
+//! - [`rotate`]: the yaw about +Y applied before anything else (`--rotate`).
+
+pub mod rotate;
 
 use crate::cube::Rgb;
 use crate::equirect;
