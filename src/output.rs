@@ -517,7 +517,9 @@ pub fn write(
         sun_files.push(FileInfo {
             path: "sun.h".into(),
             container: "c",
-            format: "C constants sun_direction, sun_angular_radius, sun_irradiance, sun_mean_radiance".into(),
+            format:
+                "C constants sun_direction, sun_angular_radius, sun_irradiance, sun_mean_radiance"
+                    .into(),
             levels: "-".into(),
             blake3: hash(&code),
         });

@@ -94,10 +94,22 @@ fn rust_coeffs(s: &mut String, name: &str, doc: &str, c: &[[f64; 3]; 9]) {
 /// mean radiance, with what each means in comments.
 pub fn sun(sun: &Sun, lang: Language) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "// The environment's sun, described by iblbake {} ({} from the IBL).", env!("CARGO_PKG_VERSION"), if sun.removed { "removed" } else { "not removed" });
+    let _ = writeln!(
+        s,
+        "// The environment's sun, described by iblbake {} ({} from the IBL).",
+        env!("CARGO_PKG_VERSION"),
+        if sun.removed {
+            "removed"
+        } else {
+            "not removed"
+        }
+    );
     let _ = writeln!(s, "// Direction: unit vector towards the sun, world frame (+Y up). Irradiance: E_sun, what it gives a");
     let _ = writeln!(s, "// surface facing it, per RGB channel in the input's units (a directional light's illuminance).");
-    let _ = writeln!(s, "// Mean radiance: of the uniform disc of SUN_ANGULAR_RADIUS (radians) that gives E_sun.");
+    let _ = writeln!(
+        s,
+        "// Mean radiance: of the uniform disc of SUN_ANGULAR_RADIUS (radians) that gives E_sun."
+    );
     let v3 = |v: [f64; 3]| v.map(|x| x as f32);
     let d = v3(sun.direction);
     let e = v3(sun.irradiance);
@@ -105,17 +117,41 @@ pub fn sun(sun: &Sun, lang: Language) -> String {
     let r = sun.radius() as f32;
     match lang {
         Language::Rust => {
-            let _ = writeln!(s, "pub const SUN_DIRECTION: [f32; 3] = [{:?}, {:?}, {:?}];", d[0], d[1], d[2]);
+            let _ = writeln!(
+                s,
+                "pub const SUN_DIRECTION: [f32; 3] = [{:?}, {:?}, {:?}];",
+                d[0], d[1], d[2]
+            );
             let _ = writeln!(s, "pub const SUN_ANGULAR_RADIUS: f32 = {r:?};");
-            let _ = writeln!(s, "pub const SUN_IRRADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];", e[0], e[1], e[2]);
-            let _ = writeln!(s, "pub const SUN_MEAN_RADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];", l[0], l[1], l[2]);
+            let _ = writeln!(
+                s,
+                "pub const SUN_IRRADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];",
+                e[0], e[1], e[2]
+            );
+            let _ = writeln!(
+                s,
+                "pub const SUN_MEAN_RADIANCE: [f32; 3] = [{:?}, {:?}, {:?}];",
+                l[0], l[1], l[2]
+            );
             let _ = writeln!(s, "pub const SUN_REMOVED: bool = {};", sun.removed);
         }
         Language::C => {
-            let _ = writeln!(s, "static const float sun_direction[3] = {{{:e}f, {:e}f, {:e}f}};", d[0], d[1], d[2]);
+            let _ = writeln!(
+                s,
+                "static const float sun_direction[3] = {{{:e}f, {:e}f, {:e}f}};",
+                d[0], d[1], d[2]
+            );
             let _ = writeln!(s, "static const float sun_angular_radius = {r:e}f;");
-            let _ = writeln!(s, "static const float sun_irradiance[3] = {{{:e}f, {:e}f, {:e}f}};", e[0], e[1], e[2]);
-            let _ = writeln!(s, "static const float sun_mean_radiance[3] = {{{:e}f, {:e}f, {:e}f}};", l[0], l[1], l[2]);
+            let _ = writeln!(
+                s,
+                "static const float sun_irradiance[3] = {{{:e}f, {:e}f, {:e}f}};",
+                e[0], e[1], e[2]
+            );
+            let _ = writeln!(
+                s,
+                "static const float sun_mean_radiance[3] = {{{:e}f, {:e}f, {:e}f}};",
+                l[0], l[1], l[2]
+            );
             let _ = writeln!(s, "#define SUN_REMOVED {}", u8::from(sun.removed));
         }
     }

@@ -61,7 +61,9 @@ mod tests {
         Environment {
             width: w,
             height: h,
-            pixels: (0..w * h).map(|i| [i as f32, (i % w) as f32, 1.0]).collect(),
+            pixels: (0..w * h)
+                .map(|i| [i as f32, (i % w) as f32, 1.0])
+                .collect(),
         }
     }
 

@@ -45,10 +45,7 @@ pub fn fill(env: &Environment, found: &Found) -> Filled {
     // Rows the ring can reach: polar angles within `reach` of the centre's.
     let theta_c = c.y.clamp(-1.0, 1.0).acos();
     let row_of = |t: f64| ((t / PI * h as f64).floor().max(0.0) as usize).min(h - 1);
-    let (r0, r1) = (
-        row_of(theta_c - reach),
-        row_of((theta_c + reach).min(PI)),
-    );
+    let (r0, r1) = (row_of(theta_c - reach), row_of((theta_c + reach).min(PI)));
     let cos_reach = reach.min(PI).cos();
     let ring: Vec<(DVec3, f64, Rgb)> = (r0..=r1)
         .flat_map(|row| (0..w).map(move |col| row * w + col))
@@ -122,8 +119,8 @@ impl Filled {
         let pixels: Vec<usize> = self.removed.iter().map(|(i, _)| *i).collect();
         let (centre, lum_energy) = weighted_centre(w, h, &pixels, |i| lum(i) * omega(i));
         let d = direction.map_or(centre, |d| d.normalize());
-        let radius =
-            equivalent_radius(w, h, &pixels, d, |i| lum(i) * omega(i)).max(super::light::MIN_RADIUS);
+        let radius = equivalent_radius(w, h, &pixels, d, |i| lum(i) * omega(i))
+            .max(super::light::MIN_RADIUS);
         let (mut energy, mut irradiance) = ([0.0f64; 3], [0.0f64; 3]);
         for &(i, s) in &self.removed {
             let cos = d.dot(equirect::pixel_dir(w, h, i % w, i / w)).max(0.0);

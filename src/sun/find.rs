@@ -4,8 +4,8 @@
 //! mean (the bright set's default rule). Bright pixels form regions by 8-connectivity on the
 //! lat-long grid, with the `u` seam joined and each pole's row joined all round (its pixels
 //! meet at the pole). The sun is the region holding the most energy (`∫ lum dl`) when it is
-//! compact (the uniform disc with its angular second moment is at most [`MAX_RADIUS_DEG`]
-//! wide) and dominant (at least [`DOMINANCE`] times the energy of the next region); otherwise
+//! compact (the uniform disc with its mean angular distance is at most [`MAX_RADIUS_DEG`]
+//! in radius) and dominant (at least [`DOMINANCE`] times the energy of the next region); otherwise
 //! there is no sun (an overcast sky has no bright region; a studio's lamps are several of
 //! comparable energy). With a direction given, the region nearest to it is taken instead,
 //! if one lies within [`NEAR_DEG`] of it.
@@ -33,7 +33,7 @@ pub struct Region {
     pub energy: f64,
     /// Its energy-weighted centre.
     pub centre: DVec3,
-    /// Radius of the uniform disc with the same angular second moment about the centre.
+    /// Radius of the uniform disc with the same mean angular distance from the centre.
     pub radius: f64,
 }
 
@@ -90,11 +90,7 @@ pub fn regions(env: &Environment, threshold: f64) -> Vec<Region> {
                 while c < w && luminance(px[c]) > threshold {
                     c += 1;
                 }
-                runs.push(Run {
-                    row,
-                    start,
-                    end: c,
-                });
+                runs.push(Run { row, start, end: c });
             } else {
                 c += 1;
             }
@@ -123,8 +119,7 @@ pub fn regions(env: &Environment, threshold: f64) -> Vec<Region> {
                 let a = &runs[i];
                 // Runs of the next row touching [a.start - 1, a.end] (8-connected); they are
                 // sorted by column, so the first is found by bisection.
-                let first = next.start
-                    + runs[next.clone()].partition_point(|b| b.end < a.start);
+                let first = next.start + runs[next.clone()].partition_point(|b| b.end < a.start);
                 for j in first..next.end {
                     if runs[j].start > a.end {
                         break;
@@ -156,7 +151,11 @@ pub fn regions(env: &Environment, threshold: f64) -> Vec<Region> {
         })
         .collect();
     // Most energy first; ties by first pixel, so the order never depends on the map.
-    out.sort_by(|a, b| b.energy.total_cmp(&a.energy).then(a.pixels[0].cmp(&b.pixels[0])));
+    out.sort_by(|a, b| {
+        b.energy
+            .total_cmp(&a.energy)
+            .then(a.pixels[0].cmp(&b.pixels[0]))
+    });
     out
 }
 
@@ -190,9 +189,10 @@ pub fn weighted_centre(
     (sum.try_normalize().unwrap_or(DVec3::Y), total)
 }
 
-/// Radius of the uniform disc whose angular second moment about `centre` equals the
-/// `weight`-weighted one of `pixels` (each pixel counted with its own extent: a square of
-/// solid angle `o` adds `o / 6`). A disc of radius `rho` has second moment `rho^2 / 2`.
+/// Radius of the uniform disc whose mean angular distance from `centre` equals the
+/// `weight`-weighted one of `pixels` (a disc of radius `rho` has `2 rho / 3`; each pixel's
+/// distance is taken with its own extent, `sqrt(psi^2 + o / 6)` for a square of solid angle
+/// `o`). The mean distance is what sets a disc's irradiance where the horizon cuts it.
 pub fn equivalent_radius(
     w: usize,
     h: usize,
@@ -200,17 +200,17 @@ pub fn equivalent_radius(
     centre: DVec3,
     weight: impl Fn(usize) -> f64,
 ) -> f64 {
-    let (mut m2, mut total) = (0.0, 0.0);
+    let (mut m1, mut total) = (0.0, 0.0);
     for &i in pixels {
         let e = weight(i);
         let d = equirect::pixel_dir(w, h, i % w, i / w);
         let psi = centre.dot(d).clamp(-1.0, 1.0).acos();
         let own = equirect::pixel_solid_angle(w, h, i / w) / 6.0;
-        m2 += e * (psi * psi + own);
+        m1 += e * (psi * psi + own).sqrt();
         total += e;
     }
     if total > 0.0 {
-        (2.0 * m2 / total).sqrt()
+        1.5 * m1 / total
     } else {
         0.0
     }

@@ -39,7 +39,8 @@ pub struct Sun {
     pub azimuth_deg: f64,
     /// Elevation of `direction` above the horizon (y = 0), in degrees.
     pub elevation_deg: f64,
-    /// Radius of the uniform disc with the same angular second moment, in degrees.
+    /// Radius of the uniform disc with the same mean angular distance from `direction`, in
+    /// degrees (what sets the disc's irradiance where a horizon cuts it).
     pub angular_radius_deg: f64,
     /// Solid angle of that disc, in steradians.
     pub solid_angle_sr: f64,
