@@ -87,6 +87,9 @@ pub struct Options {
     /// The sun's direction, when the user gives it (`--sun-direction`): the bright region
     /// nearest to it is the sun.
     pub sun_direction: Option<[f64; 3]>,
+    /// Turn the environment about +Y so its sun's azimuth is this direction's (a scene's
+    /// directional light, `bake --scene --align-sun`); the turn replaces `rotate_deg`.
+    pub align_sun_to: Option<[f64; 3]>,
     /// Also write lat-long EXR views (at the input's resolution) of the skybox's level 0 and
     /// of every specular level (EXR output only).
     pub latlong: bool,
@@ -136,6 +139,7 @@ impl Default for Options {
             rotate_deg: 0.0,
             sun: SunMode::Off,
             sun_direction: None,
+            align_sun_to: None,
             latlong: false,
             scene_plan: None,
             threads: None,
@@ -230,6 +234,18 @@ impl Options {
             }
             if self.sun == SunMode::Off {
                 return bad("--sun-direction names the sun for --extract-sun or --keep-sun; pass one of them".into());
+            }
+        }
+        if let Some(d) = self.align_sun_to {
+            if !glam::DVec3::from_array(d).is_finite() || glam::DVec3::from_array(d).length() < 1e-9
+            {
+                return bad("the direction to align the sun to is not a direction".into());
+            }
+            if self.rotate_deg != 0.0 {
+                return bad(
+                    "--align-sun computes the rotation: it replaces --rotate, pass one of them"
+                        .into(),
+                );
             }
         }
         if let Some(e) = self.max_error {
@@ -415,6 +431,10 @@ pub struct Baked {
     pub bright: Option<BrightSet>,
     /// The sun, when asked for (`Options::sun`), as found before the bake.
     pub sun: Option<Sun>,
+    /// Why there is no sun, when one was asked for only if found.
+    pub sun_not_found: Option<String>,
+    /// The yaw the environment was turned by, in degrees.
+    pub rotate_deg: f64,
     /// Time per step.
     pub timings: Timings,
 }
@@ -527,34 +547,67 @@ pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Sen
     }
 }
 
-/// The environment a bake works from: the input turned by `Options::rotate_deg`, with its sun
-/// found and (under [`SunMode::Extract`]) removed.
+/// The environment a bake works from: the input turned by `Options::rotate_deg` (or by the
+/// turn that aligns its sun, `Options::align_sun_to`), with its sun found and removed when
+/// asked.
 pub struct Prepared {
     /// The environment to bake, when it differs from the input.
     pub env: Option<Environment>,
-    /// The sun's description, when one was asked for.
+    /// The sun's description, when one was asked for and found.
     pub sun: Option<Sun>,
+    /// Why there is no sun, under [`SunMode::ExtractIfFound`].
+    pub sun_not_found: Option<String>,
+    /// The yaw applied, in degrees.
+    pub rotate_deg: f64,
 }
 
 /// Applies `opts`'s rotation and sun handling to `env`. No sun where one was asked for is
-/// [`Error::NoSun`], with the reason.
+/// [`Error::NoSun`], with the reason (except under [`SunMode::ExtractIfFound`]).
 pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
-    let rotated = crate::input::rotate::yaw(env, opts.rotate_deg);
-    let base = rotated.as_ref().unwrap_or(env);
+    let no_sun = |reason| Error::NoSun {
+        path: std::path::PathBuf::from("the environment"),
+        reason,
+    };
     let direction = opts.sun_direction.map(glam::DVec3::from_array);
+    let rotate_deg = match opts.align_sun_to {
+        None => opts.rotate_deg,
+        Some(target) => match sun::find::find(env, direction) {
+            Ok(found) => sun::aligning_yaw(found.region.centre, glam::DVec3::from_array(target)),
+            Err(_) if opts.sun == SunMode::ExtractIfFound => 0.0,
+            Err(reason) => return Err(no_sun(reason)),
+        },
+    };
+    let rotated = crate::input::rotate::yaw(env, rotate_deg);
+    let base = rotated.as_ref().unwrap_or(env);
+    // A named direction is in the turned frame when the user turned it (--rotate), in the
+    // input's when the turn aligns the sun: then it turns with the environment.
+    let direction = match (opts.align_sun_to, direction) {
+        (Some(_), Some(d)) => {
+            let (s, c) = rotate_deg.to_radians().sin_cos();
+            Some(glam::DVec3::new(d.x * c + d.z * s, d.y, -d.x * s + d.z * c))
+        }
+        (_, d) => d,
+    };
     match sun::extract(base, opts.sun, direction) {
         Ok(None) => Ok(Prepared {
             env: rotated,
             sun: None,
+            sun_not_found: None,
+            rotate_deg,
         }),
         Ok(Some((sun, filled))) => Ok(Prepared {
             env: filled.or(rotated),
             sun: Some(sun),
+            sun_not_found: None,
+            rotate_deg,
         }),
-        Err(reason) => Err(Error::NoSun {
-            path: std::path::PathBuf::from("the environment"),
-            reason,
+        Err(reason) if opts.sun == SunMode::ExtractIfFound => Ok(Prepared {
+            env: rotated,
+            sun: None,
+            sun_not_found: Some(reason),
+            rotate_deg,
         }),
+        Err(reason) => Err(no_sun(reason)),
     }
 }
 
@@ -566,6 +619,8 @@ pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
         let prepared = prepare(env, opts)?;
         let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts)?;
         baked.sun = prepared.sun;
+        baked.sun_not_found = prepared.sun_not_found;
+        baked.rotate_deg = prepared.rotate_deg;
         Ok(baked)
     })
 }
@@ -811,6 +866,8 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
         lut: lut_out,
         bright,
         sun: None,
+        sun_not_found: None,
+        rotate_deg: 0.0,
         timings,
     })
 }

@@ -41,6 +41,15 @@ pub struct JobOptions {
     pub scene: Option<PathBuf>,
     /// With `scene`: the environment is also seen as the background.
     pub background: Option<bool>,
+    /// `off`, `extract`, `keep` or `extract-if-found`: what to do with the environment's sun.
+    pub sun: Option<crate::SunMode>,
+    /// The sun is the bright region nearest to this direction `[x, y, z]`.
+    pub sun_direction: Option<[f64; 3]>,
+    /// Yaw of the environment about +Y, degrees.
+    pub rotate: Option<f64>,
+    /// With `scene`: turn the environment so its sun lines up with the scene's directional
+    /// light.
+    pub align_sun: Option<bool>,
 }
 
 /// One job of a manifest.
@@ -94,6 +103,15 @@ fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {
     );
     if j.max_error.is_some() {
         o.max_error = j.max_error;
+    }
+    if let Some(v) = j.sun {
+        o.sun = v;
+    }
+    if j.sun_direction.is_some() {
+        o.sun_direction = j.sun_direction;
+    }
+    if let Some(v) = j.rotate {
+        o.rotate_deg = v;
     }
     Ok(())
 }
@@ -172,11 +190,16 @@ fn with_scene(bake: Bake, m: &Manifest, job: &Job, base: &Path) -> Result<Bake> 
         .background
         .or(m.defaults.background)
         .unwrap_or(false);
+    let align = job
+        .options
+        .align_sun
+        .or(m.defaults.align_sun)
+        .unwrap_or(false);
     #[cfg(feature = "scene")]
-    return Ok(bake.scene(base.join(scene), background));
+    return Ok(bake.scene(base.join(scene), background).align_sun(align));
     #[cfg(not(feature = "scene"))]
     {
-        let _ = (base, background);
+        let _ = (base, background, align);
         Err(Error::Option(format!(
             "{}: a scene needs iblbake built with the scene feature",
             scene.display()

@@ -33,8 +33,6 @@ pub mod input;
 pub mod manifest;
 pub mod metrics;
 pub mod output;
-#[cfg(feature = "scene")]
-pub mod plan;
 pub mod products;
 pub mod profile;
 pub mod quadrature;
@@ -42,6 +40,8 @@ pub mod reference;
 pub mod sampling;
 #[cfg(feature = "scene")]
 pub mod scene;
+#[cfg(feature = "scene")]
+pub use scene::plan;
 pub mod sh;
 pub mod stats;
 pub mod sun;
@@ -226,6 +226,8 @@ pub struct Bake {
     cargo_rerun: bool,
     #[cfg(feature = "scene")]
     scene: Option<(PathBuf, bool)>,
+    #[cfg(feature = "scene")]
+    align_sun: bool,
 }
 
 impl Bake {
@@ -239,6 +241,8 @@ impl Bake {
             cargo_rerun: false,
             #[cfg(feature = "scene")]
             scene: None,
+            #[cfg(feature = "scene")]
+            align_sun: false,
         }
     }
 
@@ -248,6 +252,14 @@ impl Bake {
     #[cfg(feature = "scene")]
     pub fn scene(mut self, path: impl AsRef<Path>, background: bool) -> Self {
         self.scene = Some((path.as_ref().to_path_buf(), background));
+        self
+    }
+
+    /// With [`Bake::scene`]: turns the environment about +Y so its sun lines up (in azimuth)
+    /// with the scene's directional light.
+    #[cfg(feature = "scene")]
+    pub fn align_sun(mut self, on: bool) -> Self {
+        self.align_sun = on;
         self
     }
 
@@ -350,7 +362,10 @@ impl Bake {
                 println!("cargo:rerun-if-changed={}", path.display());
             }
             let scene = scene::load(path)?;
-            let settings = plan::Settings::of(&self.options, *background);
+            let settings = plan::Settings {
+                align_sun: self.align_sun,
+                ..plan::Settings::of(&self.options, *background)
+            };
             let planned = plan::plan(&scene, settings).apply(&self.options);
             return output::run(&self.input, &self.out_dir, &planned, self.force);
         }

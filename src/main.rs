@@ -41,6 +41,10 @@ enum Command {
         /// With --scene: the environment is also seen as the background (bake the skybox).
         #[arg(long, requires = "scene")]
         background: bool,
+        /// With --scene: turn the environment about +Y so its sun lines up (in azimuth) with
+        /// the scene's directional light.
+        #[arg(long, requires = "scene", conflicts_with = "rotate")]
+        align_sun: bool,
         /// The engine the files are for: its orientation, roughness per level, containers,
         /// names and (unless --precision/--zstd say otherwise) texel format.
         #[arg(long, value_enum, default_value = "default")]
@@ -123,7 +127,7 @@ enum Command {
         keep_sun: bool,
         /// The sun is the bright region nearest to this direction X,Y,Z (world frame, +Y up,
         /// after --rotate); needs --extract-sun or --keep-sun.
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         sun_direction: Option<Vec<f64>>,
         /// Also write lat-long EXR views of the skybox and each specular level (EXR output).
         #[arg(long)]
@@ -145,6 +149,10 @@ enum Command {
         /// Display face size: the skybox's, and the largest chain base.
         #[arg(long, default_value_t = 256)]
         size: usize,
+        /// The environment: the plan also says how far its sun is from the scene's
+        /// directional light, and the --rotate value that lines them up.
+        #[arg(long)]
+        env: Option<PathBuf>,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
@@ -235,6 +243,7 @@ fn run(cmd: Command) -> Result<(), String> {
             products,
             scene,
             background,
+            align_sun,
             profile,
             name,
             format,
@@ -268,6 +277,9 @@ fn run(cmd: Command) -> Result<(), String> {
                 return Err(
                     "--products and --scene both choose the products: pass one of them".into(),
                 );
+            }
+            if sun_direction.as_ref().is_some_and(|v| v.len() != 3) {
+                return Err("invalid option: --sun-direction takes three numbers X,Y,Z".into());
             }
             let base = Options::default().with_profile(profile);
             let opts = Options {
@@ -321,7 +333,11 @@ fn run(cmd: Command) -> Result<(), String> {
             };
             let opts = match &scene {
                 Some(path) => {
-                    let plan = scene_plan(path, iblbake::plan::Settings::of(&opts, background))?;
+                    let settings = iblbake::plan::Settings {
+                        align_sun,
+                        ..iblbake::plan::Settings::of(&opts, background)
+                    };
+                    let plan = scene_plan(path, settings)?;
                     for w in &plan.warnings {
                         eprintln!("warning: {w}");
                     }
@@ -343,6 +359,7 @@ fn run(cmd: Command) -> Result<(), String> {
             scene,
             background,
             size,
+            env,
             json,
         } => {
             let settings = iblbake::plan::Settings {
@@ -350,7 +367,13 @@ fn run(cmd: Command) -> Result<(), String> {
                 size,
                 ..Default::default()
             };
-            let plan = scene_plan(&scene, settings)?;
+            let mut plan = scene_plan(&scene, settings)?;
+            if let Some(path) = &env {
+                let loaded = iblbake::input::load(path, NonFinitePolicy::Refuse)
+                    .map_err(|e| e.to_string())?;
+                plan.sun
+                    .with_environment(&path.display().to_string(), &loaded.env);
+            }
             if json {
                 println!(
                     "{}",
@@ -546,8 +569,13 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             i.bright.as_ref().map_or(0, |b| b.count)
         );
     }
-    if let Some(info) = &m.sun {
-        let s = &info.sun;
+    if let Some(why) = m.sun.as_ref().and_then(|s| s.not_found.as_ref()) {
+        println!("sun: none extracted: {why}");
+    }
+    if m.conventions.input_rotation.starts_with("the input turned") {
+        println!("rotation: {}", m.conventions.input_rotation);
+    }
+    if let Some(s) = m.sun.as_ref().and_then(|s| s.sun.as_ref()) {
         println!(
             "sun {}: direction ({:.4}, {:.4}, {:.4}) (azimuth {:.2}, elevation {:.2} degrees), radius {:.3} degrees, E_sun ({:.4e}, {:.4e}, {:.4e}), {:.1} % of the energy{}",
             if s.removed { "extracted" } else { "described, kept in the IBL" },
@@ -592,7 +620,7 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             c.format_max[0],
             m.options.precision.name(),
             100.0 * c.energy_share,
-            if m.sun.as_ref().is_some_and(|s| s.sun.removed) {
+            if m.sun.as_ref().and_then(|s| s.sun.as_ref()).is_some_and(|s| s.removed) {
                 ""
             } else {
                 ", or --extract-sun takes the sun out as a light"

@@ -89,16 +89,16 @@ pub struct Conventions {
 }
 
 impl Conventions {
-    /// The conventions of a bake with `opts` (its profile and rotation).
-    pub fn of(opts: &Options) -> Self {
+    /// The conventions of a bake with `opts` whose input was turned by `rotate_deg`.
+    pub fn of(opts: &Options, rotate_deg: f64) -> Self {
         let profile = opts.profile;
         Conventions {
-            input_rotation: if opts.rotate_deg == 0.0 {
+            input_rotation: if rotate_deg == 0.0 {
                 "none: the products' world frame is the input's".into()
             } else {
                 format!(
-                    "the input turned by {} degrees about +Y (right-hand rule) before baking: a feature at input azimuth phi = atan2(z, x) is at phi - {} degrees in every product",
-                    opts.rotate_deg, opts.rotate_deg
+                    "the input turned by {rotate_deg} degrees about +Y (right-hand rule) before baking{}: a feature at input azimuth phi = atan2(z, x) is at phi - {rotate_deg} degrees in every product",
+                    if opts.align_sun_to.is_some() { " (the turn that aligns its sun with the scene's light)" } else { "" }
                 )
             },
             cube_profile: profile.name(),
@@ -134,9 +134,12 @@ impl Default for Conventions {
 /// The sun's description and the code files that carry it.
 #[derive(Clone, Debug, Serialize)]
 pub struct SunInfo {
-    /// The description (see `iblbake::sun::Sun`).
+    /// The description (see `iblbake::sun::Sun`), when a sun was found.
     #[serde(flatten)]
-    pub sun: crate::sun::Sun,
+    pub sun: Option<crate::sun::Sun>,
+    /// Why no sun was found (a scene asked for one only if the environment has it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_found: Option<String>,
     /// `sun.h` (and `sh9.rs` when SH9 was baked, which carries the same constants).
     pub files: Vec<FileInfo>,
 }

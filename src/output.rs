@@ -566,7 +566,7 @@ pub fn write(
     let manifest = Manifest {
         tool: Tool::default(),
         cache_key,
-        conventions: Conventions::of(opts),
+        conventions: Conventions::of(opts, baked.rotate_deg),
         input: Some(InputInfo {
             path: input_path.display().to_string(),
             width: env.width,
@@ -584,8 +584,9 @@ pub fn write(
             }),
         }),
         options: opts.clone(),
-        sun: baked.sun.clone().map(|sun| SunInfo {
-            sun,
+        sun: (baked.sun.is_some() || baked.sun_not_found.is_some()).then(|| SunInfo {
+            sun: baked.sun.clone(),
+            not_found: baked.sun_not_found.clone(),
             files: sun_files,
         }),
         products,

@@ -233,6 +233,7 @@ fn a_format_that_clamps_says_how_much_energy_it_removed_and_what_keeps_it() {
     );
     assert!(line.contains(&format!("{:.3} %", 100.0 * share)), "{line}");
     assert!(line.contains("--precision float32 keeps it"), "{line}");
+    assert!(line.contains("--extract-sun"), "{line}");
     // The irradiance cube (E / pi of a sky whose sun is a few pixels) holds nothing above
     // the half range, so it gets no warning.
     assert!(!stderr.contains("warning: irradiance"), "{stderr}");
@@ -279,4 +280,134 @@ fn bake_with_a_profile_prints_it_and_writes_the_engines_files() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("at least 16 px"), "{err}");
+}
+
+#[test]
+fn extract_sun_takes_a_1e6_sun_out_of_the_half_floats_and_writes_a_header_that_compiles() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sun.exr");
+    write_sun_exr(&input, 1e6);
+    let out = dir.path().join("out");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "16",
+        "--products",
+        "skybox,irradiance,sh9",
+        "--extract-sun",
+    ]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{stderr}");
+    // The sun is a light now: nothing is left for the half floats to clamp.
+    assert!(!stderr.contains("warning:"), "{stderr}");
+    assert!(stdout.contains("sun extracted: direction"), "{stdout}");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("bake.json")).unwrap()).unwrap();
+    assert_eq!(m["products"]["skybox"]["clamped"]["values"], 0);
+    let e: Vec<f64> = m["sun"]["irradiance"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(std::fs::read_to_string(out.join("sh9.rs"))
+        .unwrap()
+        .contains("pub const SUN_IRRADIANCE"));
+    let main = dir.path().join("main.c");
+    std::fs::write(
+        &main,
+        "#include <stdio.h>\n#include \"sun.h\"\nint main(void) { printf(\"%.6e %d\\n\", sun_irradiance[0], SUN_REMOVED); return 0; }\n",
+    )
+    .unwrap();
+    let exe = dir.path().join("sun");
+    let cc = Command::new("cc")
+        .arg(&main)
+        .arg("-I")
+        .arg(&out)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let printed = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let parts: Vec<&str> = printed.split_whitespace().collect();
+    let got: f64 = parts[0].parse().unwrap();
+    assert!((got - e[0]).abs() <= 1e-6 * e[0], "{printed} vs {}", e[0]);
+    assert_eq!(parts[1], "1");
+    // --keep-sun describes the same sun and leaves the skybox as a plain bake makes it.
+    let keep = dir.path().join("keep");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        keep.to_str().unwrap(),
+        "--size",
+        "16",
+        "--products",
+        "skybox",
+        "--keep-sun",
+    ]);
+    assert!(o.status.success());
+    let k: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(keep.join("bake.json")).unwrap()).unwrap();
+    assert_eq!(k["sun"]["irradiance"], m["sun"]["irradiance"]);
+    assert_eq!(k["sun"]["removed"], false);
+    let plain = dir.path().join("plain");
+    let o = iblbake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        plain.to_str().unwrap(),
+        "--size",
+        "16",
+        "--products",
+        "skybox",
+    ]);
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read(keep.join("skybox.ktx2")).unwrap(),
+        std::fs::read(plain.join("skybox.ktx2")).unwrap()
+    );
+}
+
+#[test]
+fn extract_sun_on_a_studio_refuses_in_one_line_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let studio = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/studio.exr");
+    let out = dir.path().join("out");
+    let o = iblbake(&[
+        "bake",
+        studio.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--extract-sun",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("studio.exr") && err.contains("no sun to extract"),
+        "{err}"
+    );
+    assert!(!out.join("bake.json").exists());
+    let o = iblbake(&[
+        "bake",
+        studio.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--sun-direction",
+        "0,1,0",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--extract-sun or --keep-sun"));
 }

@@ -529,3 +529,128 @@ fn extracting_under_the_reference_quality_agrees_with_the_fast_path() {
         );
     }
 }
+
+fn scene_fixture(name: &str) -> std::path::PathBuf {
+    common::fixture("scenes").join(name)
+}
+
+#[test]
+fn the_scene_reader_places_directional_lights_by_their_nodes() {
+    let s = iblbake::scene::load(&scene_fixture("sunlit.gltf")).unwrap();
+    let kinds: Vec<(&str, &str)> = s
+        .lights
+        .iter()
+        .map(|l| (l.name.as_str(), l.kind.as_str()))
+        .collect();
+    // The unplaced light is not in the scene; the point light has no direction.
+    assert_eq!(kinds, [("sun", "directional"), ("lamp", "point")]);
+    let d = s.lights[0].towards_light.expect("directional");
+    let want = [0.5, 3f64.sqrt() / 2.0, 0.0];
+    assert!(angle(d, want) < 1e-9, "{d:?} vs {want:?}");
+    assert!(s.lights[1].towards_light.is_none());
+}
+
+#[test]
+fn a_bad_light_reference_is_a_one_line_error_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.gltf");
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional"}]}},
+        "nodes": [{"extensions": {"KHR_lights_punctual": {"light": 4}}}]
+    });
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let e = iblbake::scene::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.gltf") && e.contains("light 4") && !e.contains('\n'),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_scene_with_a_directional_light_plans_the_suns_extraction_and_its_alignment() {
+    use iblbake::plan::{self, Settings};
+    let s = iblbake::scene::load(&scene_fixture("sunlit.gltf")).unwrap();
+    let mut p = plan::plan(&s, Settings::default());
+    assert!(p.sun.extract, "{}", p.sun.reason);
+    let env = common::load_fixture("sunrise.exr");
+    p.sun.with_environment("sunrise.exr", &env);
+    let e = p.sun.environment.clone().unwrap();
+    let sun = bake::prepare(
+        &env,
+        &Options {
+            sun: SunMode::Keep,
+            ..Options::default()
+        },
+    )
+    .unwrap()
+    .sun
+    .unwrap();
+    let light = [0.5, 3f64.sqrt() / 2.0, 0.0];
+    assert!((e.angle_deg.unwrap() - angle(sun.direction, light).to_degrees()).abs() < 0.05);
+    // The light is at azimuth 0: the turn is the sun's azimuth, and what is left is the
+    // difference in elevation.
+    assert!(
+        (e.rotate_deg.unwrap() - sun.azimuth_deg).abs() < 0.05,
+        "{e:?}"
+    );
+    assert!(
+        (e.angle_after_deg.unwrap() - (60.0 - sun.elevation_deg)).abs() < 0.05,
+        "{e:?}"
+    );
+    assert!(p.to_text().contains("--rotate"), "{}", p.to_text());
+    let o = p.apply(&Options::default());
+    assert_eq!(o.sun, SunMode::ExtractIfFound);
+    // Without a directional light the sun stays.
+    let plain = plan::plan(
+        &iblbake::scene::load(&scene_fixture("rough.gltf")).unwrap(),
+        Settings::default(),
+    );
+    assert!(!plain.sun.extract && plain.sun.reason.contains("stays in the IBL"));
+    assert_eq!(plain.apply(&Options::default()).sun, SunMode::Off);
+}
+
+fn bake_json(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("bake.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn bake_scene_extracts_the_sun_and_align_sun_turns_it_under_the_light() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = iblbake::Bake::new(common::fixture("sunrise.exr"))
+        .scene(scene_fixture("sunlit.gltf"), false)
+        .align_sun(true)
+        .out_dir(dir.path())
+        .run()
+        .unwrap();
+    assert!(out.files.iter().any(|f| f.ends_with("sun.h")));
+    let m = bake_json(dir.path());
+    let s = &m["sun"];
+    assert_eq!(s["removed"], true);
+    // Turned under the light (azimuth 0), its elevation unchanged.
+    assert!(s["azimuth_deg"].as_f64().unwrap().abs() < 0.1, "{s}");
+    assert!(
+        (s["elevation_deg"].as_f64().unwrap() - 8.09).abs() < 0.1,
+        "{s}"
+    );
+    let rot = m["conventions"]["input_rotation"].as_str().unwrap();
+    assert!(rot.contains("aligns its sun"), "{rot}");
+    let header = std::fs::read_to_string(dir.path().join("sun.h")).unwrap();
+    assert!(header.contains("sun_direction") && header.contains("#define SUN_REMOVED 1"));
+    // The same scene over an environment with no sun bakes, and says why there is none.
+    let dir2 = tempfile::tempdir().unwrap();
+    iblbake::Bake::new(common::fixture("interior.exr"))
+        .scene(scene_fixture("sunlit.gltf"), false)
+        .out_dir(dir2.path())
+        .run()
+        .unwrap();
+    let m = bake_json(dir2.path());
+    assert!(
+        m["sun"]["not_found"]
+            .as_str()
+            .unwrap()
+            .contains("dominates"),
+        "{}",
+        m["sun"]
+    );
+}

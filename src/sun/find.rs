@@ -5,7 +5,7 @@
 //! lat-long grid, with the `u` seam joined and each pole's row joined all round (its pixels
 //! meet at the pole). The sun is the region holding the most energy (`∫ lum dl`) when it is
 //! compact (the uniform disc with its mean angular distance is at most [`MAX_RADIUS_DEG`]
-//! in radius) and dominant (at least [`DOMINANCE`] times the energy of the next region); otherwise
+//! in radius, or two pixel heights on a coarser input) and dominant (at least [`DOMINANCE`] times the energy of the next region); otherwise
 //! there is no sun (an overcast sky has no bright region; a studio's lamps are several of
 //! comparable energy). With a direction given, the region nearest to it is taken instead,
 //! if one lies within [`NEAR_DEG`] of it.
@@ -17,7 +17,8 @@ use glam::DVec3;
 
 /// A pixel is bright above this many times the mean luminance.
 pub const THRESHOLD_FACTOR: f64 = 30.0;
-/// The sun's equivalent disc is at most this radius, in degrees.
+/// The sun's equivalent disc is at most this radius, in degrees (or two pixel heights, on
+/// an input too coarse to resolve 5 degrees).
 pub const MAX_RADIUS_DEG: f64 = 5.0;
 /// The sun holds at least this many times the energy of the next region.
 pub const DOMINANCE: f64 = 3.0;
@@ -266,9 +267,10 @@ pub fn find(env: &Environment, direction: Option<DVec3>) -> Result<Found, String
         }
         None => {
             let first = &regions[0];
-            if first.radius.to_degrees() > MAX_RADIUS_DEG {
+            let limit = MAX_RADIUS_DEG.max(2.0 * 180.0 / env.height as f64);
+            if first.radius.to_degrees() > limit {
                 return Err(format!(
-                    "the brightest region ({:.1} % of the energy) is not compact: its equivalent disc is {:.1} degrees in radius, more than {MAX_RADIUS_DEG}",
+                    "the brightest region ({:.1} % of the energy) is not compact: its equivalent disc is {:.1} degrees in radius, more than {limit:.1}",
                     pct(first.energy),
                     first.radius.to_degrees()
                 ));
@@ -285,7 +287,7 @@ pub fn find(env: &Environment, direction: Option<DVec3>) -> Result<Found, String
             (
                 0,
                 format!(
-                    "the connected region of pixels above {THRESHOLD_FACTOR}x the mean luminance holding the most energy, compact (equivalent disc radius at most {MAX_RADIUS_DEG} degrees) and dominant (at least {DOMINANCE}x the next region's energy)"
+                    "the connected region of pixels above {THRESHOLD_FACTOR}x the mean luminance holding the most energy, compact (equivalent disc radius at most {limit:.1} degrees) and dominant (at least {DOMINANCE}x the next region's energy)"
                 ),
             )
         }

@@ -24,6 +24,9 @@ pub enum SunMode {
     Extract,
     /// Find and describe the sun but leave it in the IBL (`--keep-sun`).
     Keep,
+    /// As `Extract` when the environment has a sun, else bake with none and say why (what a
+    /// scene with a directional light asks for).
+    ExtractIfFound,
 }
 
 /// The sun as bake.json and the emitted code describe it (directions in the world frame,
@@ -73,8 +76,8 @@ impl Sun {
 }
 
 /// The sun of `env` under `mode` (taken near `direction` when given): its description and,
-/// under [`SunMode::Extract`], the environment without it. `Err` carries the reason no sun
-/// was found, one line.
+/// when it is removed, the environment without it. `Err` carries the reason no sun was found,
+/// one line (under [`SunMode::ExtractIfFound`] too: the caller decides).
 pub fn extract(
     env: &Environment,
     mode: SunMode,
@@ -86,7 +89,22 @@ pub fn extract(
     let found = find::find(env, direction)?;
     let filled = fill::fill(env, &found);
     let mut sun = filled.describe(env, &found, direction);
-    sun.removed = mode == SunMode::Extract;
+    sun.removed = mode != SunMode::Keep;
     let env = sun.removed.then_some(filled.env);
     Ok(Some((sun, env)))
+}
+
+/// The yaw (degrees, in `(-180, 180]`) that turns a sun at `sun` to the azimuth of `target`
+/// (elevation is not changed by a yaw).
+pub fn aligning_yaw(sun: DVec3, target: DVec3) -> f64 {
+    let az = |d: DVec3| d.z.atan2(d.x).to_degrees();
+    // A yaw by theta moves azimuth phi to phi - theta.
+    let mut t = az(sun) - az(target);
+    while t <= -180.0 {
+        t += 360.0;
+    }
+    while t > 180.0 {
+        t -= 360.0;
+    }
+    t
 }

@@ -17,7 +17,12 @@
 //! - the LUT is needed by any GGX lobe or sheen;
 //! - when every GGX lobe is a dielectric's at roughness >= [`diffuse_only_roughness`] and
 //!   there is no clearcoat or transmission, the specular lookups read the irradiance cube
-//!   (at r = 1 the GGX kernel with n = v is exactly the cosine lobe), so no chain is baked.
+//!   (at r = 1 the GGX kernel with n = v is exactly the cosine lobe), so no chain is baked;
+//! - a scene with a `KHR_lights_punctual` directional light lights itself with a (usually
+//!   shadowed) sun: the environment's sun is extracted, else it would light the scene twice,
+//!   once unshadowed from the IBL; without one, the sun stays in the IBL. With the
+//!   environment known, the plan gives the angle between the light and the environment's
+//!   sun and the yaw that lines their azimuths up (`--align-sun` applies it).
 
 use crate::bake::{chain_levels, Options};
 use crate::brdf::{self, Lobe};
@@ -40,6 +45,8 @@ pub struct Settings {
     pub irradiance_size: usize,
     /// LUT width and height (reported; the plan does not change it).
     pub lut_size: usize,
+    /// Turn the environment so its sun lines up with the scene's directional light.
+    pub align_sun: bool,
 }
 
 impl Settings {
@@ -50,6 +57,7 @@ impl Settings {
             size: opts.size,
             irradiance_size: opts.irradiance_size,
             lut_size: opts.lut_size,
+            align_sun: false,
         }
     }
 }
@@ -126,6 +134,97 @@ pub struct Plan {
     pub notes: Vec<String>,
     /// Textures that could not be read, extensions not interpreted.
     pub warnings: Vec<String>,
+    /// What the scene's lights ask of the environment's sun.
+    pub sun: SunPlan,
+}
+
+/// What a scene's lights ask of the environment's sun.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SunPlan {
+    /// Whether the sun is extracted (the scene has a directional light).
+    pub extract: bool,
+    /// Why, in one line.
+    pub reason: String,
+    /// The scene's directional light the sun is compared with (the first placed).
+    pub light: Option<crate::scene::lights::Light>,
+    /// The environment's sun against that light, when the environment is known.
+    pub environment: Option<SunAlignment>,
+    /// Whether the bake turns the environment by `environment.rotate_deg`.
+    pub align: bool,
+}
+
+/// The environment's sun against the scene's light.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SunAlignment {
+    /// The environment's file.
+    pub path: String,
+    /// Its sun's direction (`None`: it has none, and `reason` says why).
+    pub sun_direction: Option<[f64; 3]>,
+    /// Why there is no sun.
+    pub reason: Option<String>,
+    /// Angle between the light's direction and the sun's, in degrees.
+    pub angle_deg: Option<f64>,
+    /// The `--rotate` value that lines their azimuths up.
+    pub rotate_deg: Option<f64>,
+    /// The angle left after that turn (their elevations differ by it).
+    pub angle_after_deg: Option<f64>,
+}
+
+impl SunPlan {
+    /// The sun plan for a scene's `lights`.
+    pub fn of(lights: &[crate::scene::lights::Light], align: bool) -> Self {
+        let light = lights
+            .iter()
+            .find(|l| l.kind == "directional" && l.towards_light.is_some())
+            .cloned();
+        let reason = match &light {
+            Some(l) => format!(
+                "the scene lights itself with directional light '{}' (node {}): the environment's sun is extracted so it does not light the scene twice, once unshadowed from the IBL",
+                l.name, l.node
+            ),
+            None => "the scene has no directional light: the sun stays in the IBL".into(),
+        };
+        SunPlan {
+            extract: light.is_some(),
+            reason,
+            align: align && light.is_some(),
+            light,
+            environment: None,
+        }
+    }
+
+    /// Compares the light with the sun of `env` (read from `path`).
+    pub fn with_environment(&mut self, path: &str, env: &crate::Environment) {
+        let Some(light) = self.light.as_ref().and_then(|l| l.towards_light) else {
+            return;
+        };
+        let l = glam::DVec3::from_array(light);
+        let angle = |a: glam::DVec3, b: glam::DVec3| a.dot(b).clamp(-1.0, 1.0).acos().to_degrees();
+        self.environment = Some(match crate::sun::find::find(env, None) {
+            Ok(found) => {
+                let s = found.region.centre;
+                let yaw = crate::sun::aligning_yaw(s, l);
+                let (sn, c) = yaw.to_radians().sin_cos();
+                let turned = glam::DVec3::new(s.x * c + s.z * sn, s.y, -s.x * sn + s.z * c);
+                SunAlignment {
+                    path: path.into(),
+                    sun_direction: Some(s.to_array()),
+                    reason: None,
+                    angle_deg: Some(angle(s, l)),
+                    rotate_deg: Some(yaw),
+                    angle_after_deg: Some(angle(turned, l)),
+                }
+            }
+            Err(reason) => SunAlignment {
+                path: path.into(),
+                sun_direction: None,
+                reason: Some(reason),
+                angle_deg: None,
+                rotate_deg: None,
+                angle_after_deg: None,
+            },
+        });
+    }
 }
 
 /// Angle (radians) spanned by the centre texel of a face `size` wide.
@@ -590,6 +689,7 @@ pub fn plan(scene: &Scene, settings: Settings) -> Plan {
         reasons: needs.reasons,
         notes: needs.notes,
         warnings: needs.warnings,
+        sun: SunPlan::of(&scene.lights, settings.align_sun),
     }
 }
 
@@ -615,6 +715,12 @@ impl Plan {
         if let Some(s) = &self.sheen {
             o.sheen_size = Some(s.size);
             o.sheen_filtered = Some(s.filtered);
+        }
+        if self.sun.extract && o.sun == crate::SunMode::Off {
+            o.sun = crate::SunMode::ExtractIfFound;
+        }
+        if self.sun.align {
+            o.align_sun_to = self.sun.light.as_ref().and_then(|l| l.towards_light);
         }
         o.scene_plan = serde_json::to_value(self).ok();
         o
@@ -690,6 +796,27 @@ impl Plan {
             let _ = writeln!(s, "needs nothing more:");
             for n in &self.notes {
                 let _ = writeln!(s, "  {n}");
+            }
+        }
+        let _ = writeln!(s, "sun: {}", self.sun.reason);
+        if let Some(e) = &self.sun.environment {
+            match (e.angle_deg, e.rotate_deg, e.angle_after_deg) {
+                (Some(a), Some(r), Some(after)) => {
+                    let _ = writeln!(
+                        s,
+                        "  {}: its sun is {a:.1} degrees from the light; --rotate {r:.2} (or --align-sun) lines their azimuths up, leaving {after:.1} degrees of elevation{}",
+                        e.path,
+                        if self.sun.align { " (applied)" } else { "" }
+                    );
+                }
+                _ => {
+                    let _ = writeln!(
+                        s,
+                        "  {}: no sun to extract ({}); the IBL keeps what it has",
+                        e.path,
+                        e.reason.as_deref().unwrap_or("none found")
+                    );
+                }
             }
         }
         for w in &self.warnings {

@@ -6,6 +6,13 @@
 //! (decoded from PNG or JPEG, embedded in the GLB, a data URI, or a file beside the scene).
 //! A texture that cannot be decoded (KTX2/Basis, WebP, missing file) is taken to span the
 //! whole `[0, 1]` and says so: the plan stays conservative, never optimistic.
+//!
+//! - this file: the document, its materials and textures;
+//! - [`lights`]: `KHR_lights_punctual` lights placed by the scene's nodes;
+//! - [`plan`]: what the scene calls for, with reasons.
+
+pub mod lights;
+pub mod plan;
 
 use crate::error::{Error, Result};
 use base64::Engine as _;
@@ -121,6 +128,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Textures that could not be decoded and were taken to span `[0, 1]`.
     pub warnings: Vec<String>,
+    /// `KHR_lights_punctual` lights the scene places.
+    pub lights: Vec<lights::Light>,
 }
 
 #[derive(Deserialize, Default)]
@@ -242,8 +251,10 @@ pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Scene> {
     } else {
         (bytes, None)
     };
-    let doc: Doc =
+    let value: Value =
         serde_json::from_slice(json).map_err(|e| bad(format!("not a glTF 2.0 document: {e}")))?;
+    let doc: Doc =
+        Doc::deserialize(&value).map_err(|e| bad(format!("not a glTF 2.0 document: {e}")))?;
     if doc.asset.is_none() {
         return Err(bad(
             "not a glTF 2.0 document: it has no \"asset\" object".into()
@@ -269,6 +280,7 @@ pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Scene> {
         path: path.to_path_buf(),
         materials,
         warnings: reader.warnings.into_iter().collect(),
+        lights: lights::read(path, &value)?,
     })
 }
 
