@@ -391,6 +391,8 @@ pub fn chain_levels_to(size: usize, smallest: usize) -> usize {
 /// Wall time of each step, in milliseconds.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Timings {
+    /// The rotation (`--rotate`, `--align-sun`) and finding and removing the sun.
+    pub prepare_ms: f64,
     /// Bright-set selection and the resample onto the cube, with both mip chains.
     pub resample_ms: f64,
     /// The specular chain.
@@ -616,8 +618,11 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
 pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
     opts.validate()?;
     with_threads(opts.threads, || {
+        let t = Instant::now();
         let prepared = prepare(env, opts)?;
+        let prepare_ms = ms(t);
         let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts)?;
+        baked.timings.prepare_ms = prepare_ms;
         baked.sun = prepared.sun;
         baked.sun_not_found = prepared.sun_not_found;
         baked.rotate_deg = prepared.rotate_deg;

@@ -140,6 +140,10 @@ pub struct SunInfo {
     /// Why no sun was found (a scene asked for one only if the environment has it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub not_found: Option<String>,
+    /// `direction` as the profile's engine shows it (the direction to give its light; equal
+    /// to `direction` but for the filament profile, whose cubes are in cmgen's orientation).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engine_direction: Option<[f64; 3]>,
     /// `sun.h` (and `sh9.rs` when SH9 was baked, which carries the same constants).
     pub files: Vec<FileInfo>,
 }

@@ -587,6 +587,10 @@ pub fn write(
         sun: (baked.sun.is_some() || baked.sun_not_found.is_some()).then(|| SunInfo {
             sun: baked.sun.clone(),
             not_found: baked.sun_not_found.clone(),
+            engine_direction: baked
+                .sun
+                .as_ref()
+                .map(|s| opts.profile.engine_dir(s.dir()).to_array()),
             files: sun_files,
         }),
         products,

@@ -427,3 +427,45 @@ fn stats_read_packed_zstd_and_ktx1_files_as_the_float_bake_within_their_rounding
         }
     }
 }
+
+#[test]
+fn the_suns_engine_direction_finds_the_sun_in_the_filament_skybox() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sunrise");
+    Bake::new(fixture("sunrise.exr"))
+        .profile(Profile::Filament)
+        .extract_sun(iblbake::SunMode::Keep)
+        .products(Products::SKYBOX)
+        .out_dir(&out)
+        .run()
+        .unwrap();
+    let m = manifest(&out);
+    let d: Vec<f64> = m["sun"]["engine_direction"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let w: Vec<f64> = m["sun"]["direction"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let sky = ktx1::read(&std::fs::read(out.join("sunrise_skybox.ktx")).unwrap()).unwrap();
+    let n = sky.width as usize;
+    let rgb = sky.level_rgb(0).unwrap();
+    let texel = |d: glam::Vec3| {
+        let i = iblbake::cube::dir_to_index(n, d);
+        0.2126 * rgb[3 * i] + 0.7152 * rgb[3 * i + 1] + 0.0722 * rgb[3 * i + 2]
+    };
+    let brightest = (0..6 * n * n)
+        .map(|i| 0.2126 * rgb[3 * i] + 0.7152 * rgb[3 * i + 1] + 0.0722 * rgb[3 * i + 2])
+        .fold(0.0f32, f32::max);
+    // Filament looks the cube up with its own world direction: there, the sun is the
+    // brightest texel; at the unturned direction it is not.
+    let at = texel(glam::Vec3::new(d[0] as f32, d[1] as f32, d[2] as f32));
+    assert!(at >= 0.5 * brightest, "{at} vs {brightest}");
+    let unturned = texel(glam::Vec3::new(w[0] as f32, w[1] as f32, w[2] as f32));
+    assert!(unturned < 0.01 * brightest, "{unturned} vs {brightest}");
+}

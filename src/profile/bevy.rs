@@ -32,6 +32,12 @@ pub fn world_dir(s: Vec3) -> Vec3 {
     Vec3::new(s.x, s.y, -s.z)
 }
 
+/// Where Bevy shows world direction `w`: at `w` itself, since its shaders negate z before
+/// the lookup and [`world_dir`] negates it back.
+pub fn engine_dir(w: glam::DVec3) -> glam::DVec3 {
+    w
+}
+
 /// KTX2 only (no EXR, no lat-long views).
 pub fn check(opts: &Options) -> Result<()> {
     if opts.format != crate::OutputFormat::Ktx2 || opts.latlong {

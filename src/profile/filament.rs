@@ -40,6 +40,12 @@ pub fn world_dir(s: Vec3) -> Vec3 {
     Vec3::new(s.z, s.y, -s.x)
 }
 
+/// Where Filament shows world direction `w`: its shaders look the cube up with their own world
+/// direction `r`, which [`world_dir`] maps to `(r.z, r.y, -r.x)`; so `r = (-w.z, w.y, w.x)`.
+pub fn engine_dir(w: glam::DVec3) -> glam::DVec3 {
+    glam::DVec3::new(-w.z, w.y, w.x)
+}
+
 /// Filament's roughness of level `k` of `levels`.
 pub fn roughness(k: usize, levels: usize) -> f32 {
     if levels <= 1 {

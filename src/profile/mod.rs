@@ -86,6 +86,16 @@ impl Profile {
         }
     }
 
+    /// Where the engine, reading this profile's files, shows the environment's world
+    /// direction `w` (the direction to give a light taken from it, such as the sun).
+    pub fn engine_dir(self, w: glam::DVec3) -> glam::DVec3 {
+        match self {
+            Profile::Default => w,
+            Profile::Bevy => bevy::engine_dir(w),
+            Profile::Filament => filament::engine_dir(w),
+        }
+    }
+
     /// The orientation, as bake.json states it.
     pub fn orientation(self) -> &'static str {
         match self {
