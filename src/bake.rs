@@ -79,6 +79,10 @@ pub struct Options {
     pub geometry: GeometryTerm,
     /// NaN/Inf input policy.
     pub nonfinite: NonFinitePolicy,
+    /// How the input image is laid out (`--input-layout`; auto: from its content and shape).
+    pub input_layout: crate::input::InputLayout,
+    /// Every input value is scaled by `2^exposure_ev` before anything else (`--exposure`).
+    pub exposure_ev: f64,
     /// Yaw of the environment about +Y in degrees (right-hand rule), applied before anything
     /// else (`--rotate`; see `iblbake::input::rotate`).
     pub rotate_deg: f64,
@@ -136,6 +140,8 @@ impl Default for Options {
             lut_samples: None,
             geometry: GeometryTerm::SmithGgxCorrelated,
             nonfinite: NonFinitePolicy::Refuse,
+            input_layout: crate::input::InputLayout::Auto,
+            exposure_ev: 0.0,
             rotate_deg: 0.0,
             sun: SunMode::Off,
             sun_direction: None,
@@ -220,6 +226,12 @@ impl Options {
         }
         if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
             return bad("--lod-bias and --bright-factor must be finite".into());
+        }
+        if !self.exposure_ev.is_finite() || self.exposure_ev.abs() > 64.0 {
+            return bad(format!(
+                "--exposure {} is outside -64..=64 EV",
+                self.exposure_ev
+            ));
         }
         if !self.rotate_deg.is_finite() {
             return bad("--rotate must be a finite number of degrees".into());
@@ -579,7 +591,16 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
             Err(reason) => return Err(no_sun(reason)),
         },
     };
-    let rotated = crate::input::rotate::yaw(env, rotate_deg);
+    let exposed = (opts.exposure_ev != 0.0).then(|| {
+        let k = 2f64.powf(opts.exposure_ev) as f32;
+        Environment {
+            width: env.width,
+            height: env.height,
+            pixels: env.pixels.iter().map(|p| p.map(|v| v * k)).collect(),
+        }
+    });
+    let rotated =
+        crate::input::rotate::yaw(exposed.as_ref().unwrap_or(env), rotate_deg).or(exposed);
     let base = rotated.as_ref().unwrap_or(env);
     // A named direction is in the turned frame when the user turned it (--rotate), in the
     // input's when the turn aligns the sun: then it turns with the environment.

@@ -47,6 +47,10 @@ pub struct JobOptions {
     pub sun_direction: Option<[f64; 3]>,
     /// Yaw of the environment about +Y, degrees.
     pub rotate: Option<f64>,
+    /// `auto`, `latlong`, `cross` or `strip`.
+    pub input_layout: Option<crate::input::InputLayout>,
+    /// Scale the input by `2^exposure` (EV).
+    pub exposure: Option<f64>,
     /// With `scene`: turn the environment so its sun lines up with the scene's directional
     /// light.
     pub align_sun: Option<bool>,
@@ -112,6 +116,12 @@ fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {
     }
     if let Some(v) = j.rotate {
         o.rotate_deg = v;
+    }
+    if let Some(v) = j.input_layout {
+        o.input_layout = v;
+    }
+    if let Some(v) = j.exposure {
+        o.exposure_ev = v;
     }
     Ok(())
 }

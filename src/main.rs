@@ -23,9 +23,10 @@ struct Cli {
 #[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
-    /// Bake an environment (.hdr or .exr, equirectangular) into IBL products.
+    /// Bake an environment (.exr, .hdr, .png, .jpg as lat-long, cross or strip; six face files;
+    /// a KTX2 or DDS cube) into IBL products.
     Bake {
-        /// The environment.
+        /// The environment (a file, a directory of six faces, or a path with {face} in it).
         input: PathBuf,
         /// Output directory.
         #[arg(short, long, default_value = "baked")]
@@ -114,6 +115,13 @@ enum Command {
         /// Replace NaN/Inf input values with 0 (counted) instead of refusing the file.
         #[arg(long)]
         replace_nonfinite: bool,
+        /// How the input image is laid out (auto: 2:1 lat-long, 4:3/3:4 cross, 1:6/6:1 strip;
+        /// a directory or a path with {face} is six face files; KTX2/DDS are cubes).
+        #[arg(long, value_enum, default_value = "auto")]
+        input_layout: iblbake::input::InputLayout,
+        /// Scale every input value by 2^EV before anything else.
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        exposure: f64,
         /// Turn the environment by this many degrees about +Y (right-hand rule) before
         /// anything else.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -265,6 +273,8 @@ fn run(cmd: Command) -> Result<(), String> {
             precision,
             zstd,
             replace_nonfinite,
+            input_layout,
+            exposure,
             rotate,
             extract_sun,
             keep_sun,
@@ -320,6 +330,8 @@ fn run(cmd: Command) -> Result<(), String> {
                 } else {
                     NonFinitePolicy::Refuse
                 },
+                input_layout,
+                exposure_ev: exposure,
                 rotate_deg: rotate,
                 sun: match (extract_sun, keep_sun) {
                     (true, _) => SunMode::Extract,
@@ -560,10 +572,9 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
             eprintln!("warning: {w}");
         }
         println!(
-            "input {} ({}x{}): {} negative values clamped, {} non-finite replaced, {} bright pixels integrated exactly",
+            "input {} ({}): {} negative values clamped, {} non-finite replaced, {} bright pixels integrated exactly",
             i.path,
-            i.width,
-            i.height,
+            i.report.layout,
             i.report.clamped_negative,
             i.report.replaced_nonfinite,
             i.bright.as_ref().map_or(0, |b| b.count)

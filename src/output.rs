@@ -324,20 +324,14 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// unless (without `force`) `out_dir` already holds this very bake.
 pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Result<Outputs> {
     opts.validate()?;
-    if input_path.is_dir() {
-        return Err(Error::Decode {
-            path: input_path.to_path_buf(),
-            reason: "is a directory, not an image".into(),
-        });
-    }
-    let input_hash = input::hash_file(input_path)?;
+    let input_hash = input::hash_input(input_path)?;
     let key = crate::cache::key(&input_hash, opts);
     if !force {
         if let Some((files, m)) = crate::cache::lookup(out_dir, &key) {
             return Ok(cached_outputs(files, &m));
         }
     }
-    let loaded = input::load_hashed(input_path, opts.nonfinite, input_hash)?;
+    let loaded = input::load_hashed(input_path, opts.nonfinite, opts.input_layout, input_hash)?;
     let baked = bake::bake(&loaded.env, opts).map_err(|e| match e {
         Error::NoSun { reason, .. } => Error::NoSun {
             path: input_path.to_path_buf(),

@@ -1,11 +1,23 @@
-//! Loading and validating the lat-long environment (.hdr, .exr), and the bad-texel policy:
-//! negative values are clamped to 0 and counted; NaN/Inf are refused (first pixel named)
-//! unless [`NonFinitePolicy::Replace`] is chosen, which replaces them with 0 and counts them.
+//! Loading and validating the environment, and the bad-texel policy: negative values are
+//! clamped to 0 and counted; NaN/Inf are refused (first pixel named) unless
+//! [`NonFinitePolicy::Replace`] is chosen, which replaces them with 0 and counts them.
+//! Files are told apart by content (EXR, Radiance HDR, PNG, JPEG, KTX2, DDS), layouts by
+//! shape; every cube input becomes the lat-long [`Environment`] the pipeline reads.
 //!
 //! - this file: decoding, validation and the [`Environment`] itself;
+//! - [`layout`]: lat-long, crosses and strips, and cubes to lat-long;
+//! - [`faces`]: six face files (a directory or a `{face}` pattern);
+//! - [`containers`]: KTX2 and DDS cubes;
+//! - [`ldr`]: PNG and JPEG (sRGB) inputs;
 //! - [`rotate`]: the yaw about +Y applied before anything else (`--rotate`).
 
+pub mod containers;
+pub mod faces;
+pub mod layout;
+pub mod ldr;
 pub mod rotate;
+
+pub use layout::InputLayout;
 
 use crate::cube::Rgb;
 use crate::equirect;
@@ -44,8 +56,10 @@ pub struct InputReport {
     pub clamped_negative: u64,
     /// NaN or infinite channel values replaced with 0.
     pub replaced_nonfinite: u64,
-    /// Set when the image is not 2:1.
+    /// Set when the image is not 2:1, or is LDR.
     pub warning: Option<String>,
+    /// The layout read: lat-long, a cross, a strip, six faces, a KTX2 or DDS cube.
+    pub layout: String,
 }
 
 /// The source file's bytes together with the decoded, validated environment.
@@ -194,10 +208,10 @@ fn check_size(path: &Path, w: u64, h: u64) -> Result<()> {
     Ok(())
 }
 
-/// Reads, decodes and validates an `.hdr` or `.exr` environment (the content decides, not the name).
+/// Reads, decodes and validates an environment (the content and shape decide, not the name).
 pub fn load(path: &Path, policy: NonFinitePolicy) -> Result<Loaded> {
-    let blake3 = hash_file(path)?;
-    load_hashed(path, policy, blake3)
+    let blake3 = hash_input(path)?;
+    load_hashed(path, policy, InputLayout::Auto, blake3)
 }
 
 fn read_err(path: &Path, source: std::io::Error) -> Error {
@@ -218,22 +232,154 @@ pub fn hash_file(path: &Path) -> Result<String> {
     Ok(h.finalize().to_hex().to_string())
 }
 
-/// [`load`] of a file whose BLAKE3 is already known: decoded from a stream, so the file's
-/// bytes and the decoded pixels are never in memory together.
-pub fn load_hashed(path: &Path, policy: NonFinitePolicy, blake3: String) -> Result<Loaded> {
-    if path.is_dir() {
-        return Err(decode_err(path, "is a directory, not an image"));
+/// BLAKE3 of the input `path` names: the file's, or for six face files the BLAKE3 of their
+/// six hashes in face order.
+pub fn hash_input(path: &Path) -> Result<String> {
+    if !faces::is_faces(path) {
+        return hash_file(path);
     }
-    let file = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
-    let mut env = guarded(path, || {
-        decode_unguarded(path, std::io::BufReader::new(file))
-    })?;
-    let report = env.validate(path, policy)?;
+    let files = faces::resolve(path).map_err(|r| decode_err(path, r))?;
+    let mut h = blake3::Hasher::new();
+    for f in &files {
+        h.update(hash_file(f)?.as_bytes());
+    }
+    Ok(h.finalize().to_hex().to_string())
+}
+
+/// [`load`] of an input whose BLAKE3 is already known, read with `layout`: decoded from a
+/// stream, so the file's bytes and the decoded pixels are never in memory together (KTX2 and
+/// DDS cubes are read whole).
+pub fn load_hashed(
+    path: &Path,
+    policy: NonFinitePolicy,
+    layout: InputLayout,
+    blake3: String,
+) -> Result<Loaded> {
+    let (mut env, what, ldr) = if faces::is_faces(path) {
+        if layout != InputLayout::Auto {
+            return Err(decode_err(
+                path,
+                "names six face files; --input-layout applies to one image",
+            ));
+        }
+        load_faces(path)?
+    } else {
+        if path.is_dir() {
+            return Err(decode_err(path, "is a directory, not an image"));
+        }
+        let file = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
+        let decoded = guarded(path, || {
+            decode_unguarded(path, std::io::BufReader::new(file))
+        })?;
+        lay_out(path, decoded, layout)?
+    };
+    let mut report = env.validate(path, policy)?;
+    if what != "lat-long" {
+        // The lat-long was made from a cube: its shape is right by construction.
+        report.warning = None;
+    }
+    if ldr {
+        report.warning = Some(ldr::warning(path));
+    }
+    report.layout = if what == "lat-long" {
+        format!("lat-long {}x{}", env.width, env.height)
+    } else {
+        format!(
+            "{what}, resampled to a {}x{} lat-long (area-weighted, {}x{} sub-cells a pixel)",
+            env.width,
+            env.height,
+            layout::SUBCELLS,
+            layout::SUBCELLS
+        )
+    };
+    env.pixels.shrink_to_fit();
     Ok(Loaded {
         env,
         report,
         blake3,
     })
+}
+
+/// A decoded file before its layout is read.
+enum Decoded {
+    /// An image; `true` when it is LDR (sRGB-decoded).
+    Image(layout::Image, bool),
+    /// A cube container, with what it was.
+    Cube(crate::cube::Cube, String),
+}
+
+/// The environment, what layout it came from, and whether it is LDR.
+fn lay_out(
+    path: &Path,
+    decoded: Decoded,
+    layout: InputLayout,
+) -> Result<(Environment, String, bool)> {
+    match decoded {
+        Decoded::Image(img, ldr) => {
+            match layout::read(img, layout).map_err(|r| decode_err(path, r))? {
+                layout::Laid::Latlong(env) => Ok((env, "lat-long".into(), ldr)),
+                layout::Laid::Cube(c, name) => Ok((
+                    layout::cube_to_latlong(&c),
+                    format!("{name}, {}-px faces", c.size),
+                    ldr,
+                )),
+            }
+        }
+        Decoded::Cube(c, what) => {
+            if layout != InputLayout::Auto {
+                return Err(decode_err(
+                    path,
+                    format!("is a {what}; --input-layout applies to a flat image"),
+                ));
+            }
+            Ok((layout::cube_to_latlong(&c), what, false))
+        }
+    }
+}
+
+/// Six face files: each decoded, square and of one size.
+fn load_faces(path: &Path) -> Result<(Environment, String, bool)> {
+    let files = faces::resolve(path).map_err(|r| decode_err(path, r))?;
+    let mut faces: Vec<layout::Image> = Vec::with_capacity(6);
+    let mut ldr = false;
+    for f in &files {
+        let file = std::fs::File::open(f).map_err(|e| read_err(f, e))?;
+        match guarded(f, || decode_unguarded(f, std::io::BufReader::new(file)))? {
+            Decoded::Image(img, l) => {
+                ldr |= l;
+                if img.width != img.height {
+                    return Err(decode_err(
+                        f,
+                        format!("face is {}x{}, not square", img.width, img.height),
+                    ));
+                }
+                if let Some(first) = faces.first() {
+                    if img.width != first.width {
+                        return Err(decode_err(
+                            f,
+                            format!(
+                                "face is {0}x{0} but {1} is {2}x{2}: the six faces must be one size",
+                                img.width,
+                                files[0].display(),
+                                first.width
+                            ),
+                        ));
+                    }
+                }
+                faces.push(img);
+            }
+            Decoded::Cube(_, what) => {
+                return Err(decode_err(f, format!("is a {what}, not one face image")))
+            }
+        }
+    }
+    let n = faces[0].width;
+    let cube = crate::cube::Cube::from_fn(n, |f, x, y| faces[f].pixels[y * n + x]);
+    Ok((
+        layout::cube_to_latlong(&cube),
+        format!("six face files ({}, ...), {n}-px faces", files[0].display()),
+        ldr,
+    ))
 }
 
 /// Decodes and validates bytes already read from `path`.
@@ -249,14 +395,16 @@ pub fn from_bytes(path: &Path, bytes: Vec<u8>, policy: NonFinitePolicy) -> Resul
     })
 }
 
-/// Decodes image bytes (no validation); `path` names the file in errors. A decoder that
-/// panics on damaged data is caught and reported as a decode error.
+/// Decodes image bytes (no validation) with the layout found from its shape; `path` names
+/// the file in errors. A decoder that panics on damaged data is caught and reported as a
+/// decode error.
 pub fn decode(path: &Path, bytes: &[u8]) -> Result<Environment> {
-    guarded(path, || decode_unguarded(path, std::io::Cursor::new(bytes)))
+    let decoded = guarded(path, || decode_unguarded(path, std::io::Cursor::new(bytes)))?;
+    Ok(lay_out(path, decoded, InputLayout::Auto)?.0)
 }
 
 /// Runs a decoder, turning a panic on damaged data into a decode error.
-fn guarded(path: &Path, f: impl FnOnce() -> Result<Environment>) -> Result<Environment> {
+fn guarded<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
         Err(decode_err(
             path,
@@ -265,24 +413,56 @@ fn guarded(path: &Path, f: impl FnOnce() -> Result<Environment>) -> Result<Envir
     })
 }
 
-fn decode_unguarded<R: std::io::BufRead + std::io::Seek>(
-    path: &Path,
-    mut r: R,
-) -> Result<Environment> {
+fn decode_unguarded<R: std::io::BufRead + std::io::Seek>(path: &Path, mut r: R) -> Result<Decoded> {
     let head = r.fill_buf().map_err(|e| read_err(path, e))?;
     if head.is_empty() {
         return Err(decode_err(path, "file is empty"));
     }
-    // A signature split across buffer refills cannot happen: the buffer holds >= 4 bytes
-    // whenever the file does (BufReader's capacity), and a shorter file matches neither.
+    let image = |env: Environment| {
+        Decoded::Image(
+            layout::Image {
+                width: env.width,
+                height: env.height,
+                pixels: env.pixels,
+            },
+            false,
+        )
+    };
+    // A signature split across buffer refills cannot happen: the buffer holds >= 12 bytes
+    // whenever the file does (BufReader's capacity), and a shorter file matches none.
+    let whole = |mut r: R| -> Result<Vec<u8>> {
+        let mut v = Vec::new();
+        r.read_to_end(&mut v).map_err(|e| read_err(path, e))?;
+        Ok(v)
+    };
     if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
-        decode_exr(path, r)
+        decode_exr(path, r).map(image)
     } else if head.starts_with(b"#?") {
-        decode_hdr(path, r)
+        decode_hdr(path, r).map(image)
+    } else if head.starts_with(b"\x89PNG") || head.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        let bytes = whole(r)?;
+        let (width, height, pixels) = ldr::decode(&bytes).map_err(|e| decode_err(path, e))?;
+        check_size(path, width as u64, height as u64)?;
+        Ok(Decoded::Image(
+            layout::Image {
+                width,
+                height,
+                pixels,
+            },
+            true,
+        ))
+    } else if head.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB]) {
+        let bytes = whole(r)?;
+        let (c, what) = containers::ktx2_cube(&bytes).map_err(|e| decode_err(path, e))?;
+        Ok(Decoded::Cube(c, what))
+    } else if head.starts_with(b"DDS ") {
+        let bytes = whole(r)?;
+        let (c, what) = containers::dds_cube(&bytes).map_err(|e| decode_err(path, e))?;
+        Ok(Decoded::Cube(c, what))
     } else {
         Err(decode_err(
             path,
-            "not a Radiance .hdr or OpenEXR .exr file (unknown signature)",
+            "not an image iblbake reads (OpenEXR, Radiance .hdr, PNG, JPEG, KTX2 or DDS; unknown signature)",
         ))
     }
 }

@@ -1,0 +1,365 @@
+//! Every input layout against the lat-long it was made from: crosses, strips, six face files,
+//! KTX2 and DDS cubes bake to within the default preset's 1 % of the lat-long's own bake; a
+//! swapped face or a mirrored cross is a large error; LDR inputs are sRGB-decoded; bad
+//! layouts are one-line errors naming the file.
+
+mod common;
+
+use iblbake::bake::{self, Options};
+use iblbake::cube::Cube;
+use iblbake::{Environment, Products};
+use std::path::Path;
+
+/// The bound a layout must meet: the default preset's promise on a specular level.
+const BOUND: f64 = 0.01;
+
+fn opts() -> Options {
+    Options {
+        products: Products::SPECULAR | Products::IRRADIANCE,
+        size: 64,
+        irradiance_size: 16,
+        ..Options::default()
+    }
+}
+
+/// The cube of `env` made with the project's own resample, 256 px (a quarter of the
+/// lat-long's width: its resolution at the equator).
+fn own_cube(env: &Environment) -> Cube {
+    let o = Options {
+        products: Products::SKYBOX,
+        size: 256,
+        ..Options::default()
+    };
+    bake::bake(env, &o).unwrap().skybox.unwrap().remove(0)
+}
+
+/// The cube of `env` made independently: each texel the mean of the lat-long pixels under a
+/// 16 x 16 grid of points in it, each weighted by the texel's solid-angle density there, by the
+/// tests' own mappings.
+fn reference_cube(env: &Environment, n: usize) -> Cube {
+    use std::f64::consts::PI;
+    const G: usize = 16;
+    Cube::from_fn(n, |f, x, y| {
+        let (mut acc, mut wsum) = ([0.0f64; 3], 0.0f64);
+        for a in 0..G {
+            for b in 0..G {
+                let sc = 2.0 * (x as f64 + (b as f64 + 0.5) / G as f64) / n as f64 - 1.0;
+                let tc = 2.0 * (y as f64 + (a as f64 + 0.5) / G as f64) / n as f64 - 1.0;
+                let d = common::normalize(match f {
+                    0 => [1.0, -tc, -sc],
+                    1 => [-1.0, -tc, sc],
+                    2 => [sc, 1.0, tc],
+                    3 => [sc, -1.0, -tc],
+                    4 => [sc, -tc, 1.0],
+                    _ => [-sc, -tc, -1.0],
+                });
+                let w = 1.0 / (1.0 + sc * sc + tc * tc).powf(1.5);
+                let u = 0.5 + d[2].atan2(d[0]) / (2.0 * PI);
+                let v = d[1].clamp(-1.0, 1.0).acos() / PI;
+                let col = ((u * env.width as f64) as usize).min(env.width - 1);
+                let row = ((v * env.height as f64) as usize).min(env.height - 1);
+                let p = env.pixels[row * env.width + col];
+                for k in 0..3 {
+                    acc[k] += w * p[k] as f64;
+                }
+                wsum += w;
+            }
+        }
+        acc.map(|v| (v / wsum) as f32)
+    })
+}
+
+/// Relative RMSE of `a` against `b` over every texel and channel, over `b`'s mean.
+fn rel_rmse(a: &Cube, b: &Cube) -> f64 {
+    let (mut se, mut sum) = (0.0, 0.0);
+    for (x, y) in a.data.iter().zip(&b.data) {
+        for k in 0..3 {
+            se += ((x[k] - y[k]) as f64).powi(2);
+            sum += y[k] as f64;
+        }
+    }
+    let n = 3.0 * a.data.len() as f64;
+    (se / n).sqrt() / (sum / n)
+}
+
+/// The worst of the irradiance's and each filtered specular level's error of the bake of
+/// `path` against the bake `want`.
+fn bake_error(path: &Path, want: &bake::Baked) -> f64 {
+    let env = iblbake::input::load(path, iblbake::NonFinitePolicy::Refuse)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .env;
+    let got = bake::bake(&env, &opts()).unwrap();
+    let mut worst = rel_rmse(
+        got.irradiance.as_ref().unwrap(),
+        want.irradiance.as_ref().unwrap(),
+    );
+    let (gp, gc) = got.specular.as_ref().unwrap();
+    let (_, wc) = want.specular.as_ref().unwrap();
+    for ((l, a), b) in gp.iter().zip(gc).zip(wc) {
+        if l.roughness >= 0.2 {
+            worst = worst.max(rel_rmse(a, b));
+        }
+    }
+    worst
+}
+
+fn write_exr(path: &Path, w: usize, h: usize, px: impl Fn(usize, usize) -> [f32; 3] + Sync) {
+    exr::prelude::write_rgb_file(path, w, h, |x, y| {
+        let p = px(x, y);
+        (p[0], p[1], p[2])
+    })
+    .unwrap();
+}
+
+/// A horizontal (4N x 3N) or vertical (3N x 4N) cross of `c`, the cmft/cmgen layout.
+fn write_cross(path: &Path, c: &Cube, vertical: bool, mirror: bool) {
+    // `mirror`: every face written mirrored left to right in its cell.
+    let n = c.size;
+    let cells: [(usize, usize); 6] = if vertical {
+        [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)]
+    } else {
+        [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)]
+    };
+    let (w, h) = if vertical {
+        (3 * n, 4 * n)
+    } else {
+        (4 * n, 3 * n)
+    };
+    write_exr(path, w, h, |x, y| {
+        let (cx, cy) = (x / n, y / n);
+        match cells.iter().position(|&c| c == (cx, cy)) {
+            Some(f) => {
+                let (mut u, mut v) = (x % n, y % n);
+                if mirror {
+                    u = n - 1 - u;
+                }
+                if vertical && f == 5 {
+                    (u, v) = (n - 1 - u, n - 1 - v);
+                }
+                c.texel(f, u, v)
+            }
+            None => [0.0; 3],
+        }
+    });
+}
+
+#[test]
+fn every_cube_layout_bakes_like_the_lat_long_it_was_made_from() {
+    let env = common::load_fixture("interior.exr");
+    let want = bake::bake(&env, &opts()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut errors = Vec::new();
+    for (maker, c) in [
+        ("own", own_cube(&env)),
+        ("reference", reference_cube(&env, 256)),
+    ] {
+        let n = c.size;
+        let p = |name: &str| dir.path().join(format!("{maker}_{name}"));
+        write_cross(&p("hcross.exr"), &c, false, false);
+        write_cross(&p("vcross.exr"), &c, true, false);
+        write_exr(&p("strip.exr"), n, 6 * n, |x, y| c.texel(y / n, x, y % n));
+        write_exr(&p("hstrip.exr"), 6 * n, n, |x, y| c.texel(x / n, x % n, y));
+        let faces = p("faces");
+        std::fs::create_dir_all(&faces).unwrap();
+        for (f, name) in ["posx", "negx", "posy", "negy", "posz", "negz"]
+            .iter()
+            .enumerate()
+        {
+            write_exr(&faces.join(format!("{name}.exr")), n, n, |x, y| {
+                c.texel(f, x, y)
+            });
+            write_exr(
+                &p(&format!(
+                    "face_{}.exr",
+                    ["px", "nx", "py", "ny", "pz", "nz"][f]
+                )),
+                n,
+                n,
+                |x, y| c.texel(f, x, y),
+            );
+        }
+        let (ktx, _) = iblbake::encode::ktx2::encode_cube_chain(
+            std::slice::from_ref(&c),
+            iblbake::Precision::Float32,
+            None,
+        )
+        .unwrap();
+        std::fs::write(p("cube.ktx2"), ktx).unwrap();
+        // A DX10-header float cube, as texconv writes one.
+        let mut dds = ddsfile::Dds::new_dxgi(ddsfile::NewDxgiParams {
+            height: n as u32,
+            width: n as u32,
+            depth: None,
+            format: ddsfile::DxgiFormat::R32G32B32A32_Float,
+            mipmap_levels: Some(1),
+            array_layers: Some(1),
+            caps2: Some(ddsfile::Caps2::CUBEMAP | ddsfile::Caps2::CUBEMAP_ALLFACES),
+            is_cubemap: true,
+            resource_dimension: ddsfile::D3D10ResourceDimension::Texture2D,
+            alpha_mode: ddsfile::AlphaMode::Unknown,
+        })
+        .unwrap();
+        dds.data = c
+            .data
+            .iter()
+            .flat_map(|t| [t[0], t[1], t[2], 1.0])
+            .flat_map(f32::to_le_bytes)
+            .collect();
+        let mut bytes = Vec::new();
+        dds.write(&mut bytes).unwrap();
+        std::fs::write(p("cube.dds"), bytes).unwrap();
+        let pattern = dir.path().join(format!("{maker}_face_{{face}}.exr"));
+        for input in [
+            p("hcross.exr"),
+            p("vcross.exr"),
+            p("strip.exr"),
+            p("hstrip.exr"),
+            faces.clone(),
+            pattern,
+            p("cube.ktx2"),
+            p("cube.dds"),
+        ] {
+            let e = bake_error(&input, &want);
+            println!("{maker} {}: {:.3} %", input.display(), 100.0 * e);
+            errors.push((input.display().to_string(), e));
+        }
+    }
+    for (what, e) in errors {
+        assert!(
+            e <= BOUND,
+            "{what}: {:.3} % from the lat-long's bake",
+            100.0 * e
+        );
+    }
+}
+
+#[test]
+fn a_swapped_face_or_a_mirrored_cross_is_a_large_error() {
+    let env = common::load_fixture("interior.exr");
+    let want = bake::bake(&env, &opts()).unwrap();
+    let c = own_cube(&env);
+    let dir = tempfile::tempdir().unwrap();
+    let mirrored = dir.path().join("mirrored.exr");
+    write_cross(&mirrored, &c, false, true);
+    // +X and -X swapped.
+    let mut swapped = c.clone();
+    let n = c.size;
+    let (a, b) = swapped.data.split_at_mut(n * n);
+    a.swap_with_slice(&mut b[..n * n]);
+    let swapped_path = dir.path().join("swapped.exr");
+    write_cross(&swapped_path, &swapped, false, false);
+    for p in [mirrored, swapped_path] {
+        let e = bake_error(&p, &want);
+        assert!(e > 5.0 * BOUND, "{}: only {:.3} %", p.display(), 100.0 * e);
+    }
+}
+
+fn load_err(path: &Path) -> String {
+    iblbake::input::load(path, iblbake::NonFinitePolicy::Refuse)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn bad_cube_layouts_are_one_line_errors_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // Faces of mismatched size.
+    let faces = dir.path().join("faces");
+    std::fs::create_dir_all(&faces).unwrap();
+    for (i, f) in ["px", "nx", "py", "ny", "pz", "nz"].iter().enumerate() {
+        let n = if i == 3 { 8 } else { 16 };
+        write_exr(&faces.join(format!("{f}.exr")), n, n, |_, _| [1.0; 3]);
+    }
+    let e = load_err(&faces);
+    assert!(
+        e.contains("ny.exr") && e.contains("one size") && !e.contains('\n'),
+        "{e}"
+    );
+    // A face missing.
+    std::fs::remove_file(faces.join("pz.exr")).unwrap();
+    let e = load_err(&faces);
+    assert!(
+        e.contains("faces") && e.contains("no six face files"),
+        "{e}"
+    );
+    // A 4:3 image whose corner cells are not empty is neither a lat-long nor a cross.
+    let busy = dir.path().join("busy.exr");
+    write_exr(&busy, 64, 48, |_, _| [1.0; 3]);
+    let e = load_err(&busy);
+    assert!(e.contains("busy.exr") && e.contains("not empty"), "{e}");
+    // A cross of the wrong aspect, asked for as a cross.
+    let wrong = dir.path().join("wrong.exr");
+    write_exr(&wrong, 64, 40, |_, _| [1.0; 3]);
+    let o = Options {
+        input_layout: iblbake::input::InputLayout::Cross,
+        ..Options::default()
+    };
+    let e = iblbake::Bake::new(&wrong)
+        .options(o)
+        .out_dir(dir.path().join("out"))
+        .run()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("wrong.exr") && e.contains("not a horizontal cross"),
+        "{e}"
+    );
+    // A 2D KTX2 is not a cube; an unknown format is named as such.
+    let (lut, _) = iblbake::output::lut_ktx2(
+        &iblbake::products::lut::bake_quadrature(8, 8, iblbake::GeometryTerm::SmithGgxCorrelated),
+        iblbake::Precision::Half,
+    )
+    .unwrap();
+    let flat = dir.path().join("lut.ktx2");
+    std::fs::write(&flat, lut).unwrap();
+    let e = load_err(&flat);
+    assert!(e.contains("lut.ktx2") && e.contains("a cube"), "{e}");
+    let gif = dir.path().join("sky.gif");
+    std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00").unwrap();
+    let e = load_err(&gif);
+    assert!(
+        e.contains("sky.gif") && e.contains("unknown signature"),
+        "{e}"
+    );
+}
+
+#[test]
+fn ldr_inputs_are_srgb_decoded_warned_about_and_exposure_scales_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("sky.png");
+    // sRGB 188 is linear 0.5029 (IEC 61966-2-1).
+    let img = image::RgbImage::from_pixel(64, 32, image::Rgb([188, 188, 188]));
+    img.save(&png).unwrap();
+    let loaded = iblbake::input::load(&png, iblbake::NonFinitePolicy::Refuse).unwrap();
+    let v = loaded.env.pixels[100][0];
+    assert!((v - 0.502_886).abs() < 1e-4, "{v}");
+    let w = loaded.report.warning.clone().unwrap();
+    assert!(w.contains("sky.png") && w.contains("no sun energy"), "{w}");
+    let o = Options {
+        products: Products::IRRADIANCE,
+        irradiance_size: 4,
+        ..Options::default()
+    };
+    let a = bake::bake(&loaded.env, &o).unwrap().irradiance.unwrap();
+    let b = bake::bake(
+        &loaded.env,
+        &Options {
+            exposure_ev: 2.0,
+            ..o
+        },
+    )
+    .unwrap()
+    .irradiance
+    .unwrap();
+    for (x, y) in a.data.iter().zip(&b.data) {
+        for k in 0..3 {
+            assert!(
+                (y[k] - 4.0 * x[k]).abs() <= 1e-5 * y[k],
+                "{} vs 4 x {}",
+                y[k],
+                x[k]
+            );
+        }
+    }
+}
