@@ -63,9 +63,13 @@ fn the_content_decides_the_format_not_the_extension() {
     let misnamed = dir.path().join("studio.hdr");
     std::fs::copy(fixture("studio.exr"), &misnamed).unwrap();
     assert_eq!(load(&misnamed, Refuse).unwrap().env.width, 1024);
+    // A PNG named .exr is read as the PNG it is: this one is truncated.
     let png = dir.path().join("picture.exr");
     std::fs::write(&png, b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR").unwrap();
-    assert!(error_of(&png).contains("unknown signature"));
+    assert!(error_of(&png).contains("bad PNG/JPEG data"));
+    let gif = dir.path().join("picture.hdr");
+    std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00\x00\x00\x00").unwrap();
+    assert!(error_of(&gif).contains("unknown signature"));
 }
 
 #[test]

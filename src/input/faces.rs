@@ -80,5 +80,5 @@ pub fn resolve(path: &Path) -> Result<[PathBuf; 6], String> {
             return Ok(found.try_into().expect("six"));
         }
     }
-    Err("holds no six face files named px, nx, py, ny, pz, nz (or posx..negz) with an .exr, .hdr, .png or .jpg extension".into())
+    Err("is a directory holding no six face files named px, nx, py, ny, pz, nz (or posx..negz) with an .exr, .hdr, .png or .jpg extension".into())
 }
