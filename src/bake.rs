@@ -22,6 +22,8 @@ pub struct Options {
     pub products: Products,
     /// Which files to write.
     pub format: OutputFormat,
+    /// How EXR files lay out a cube level.
+    pub layout: crate::ExrLayout,
     /// The engine the files are written for (orientation, roughness per level, containers,
     /// names); see `iblbake::profile`.
     pub profile: Profile,
@@ -115,6 +117,7 @@ impl Default for Options {
         Options {
             products: Products::ALL,
             format: OutputFormat::Ktx2,
+            layout: crate::ExrLayout::Strip,
             profile: Profile::Default,
             precision: Precision::Half,
             zstd: None,
@@ -226,6 +229,12 @@ impl Options {
         }
         if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
             return bad("--lod-bias and --bright-factor must be finite".into());
+        }
+        if self.layout != crate::ExrLayout::Strip && !self.format.exr() {
+            return bad(
+                "--layout lays out EXR files, and this bake writes none (--format exr or both)"
+                    .into(),
+            );
         }
         if !self.exposure_ev.is_finite() || self.exposure_ev.abs() > 64.0 {
             return bad(format!(

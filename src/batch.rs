@@ -47,6 +47,8 @@ pub struct JobOptions {
     pub sun_direction: Option<[f64; 3]>,
     /// Yaw of the environment about +Y, degrees.
     pub rotate: Option<f64>,
+    /// EXR layout: `strip`, `cross`, `faces` or `latlong`.
+    pub layout: Option<crate::ExrLayout>,
     /// `auto`, `latlong`, `cross` or `strip`.
     pub input_layout: Option<crate::input::InputLayout>,
     /// Scale the input by `2^exposure` (EV).
@@ -98,6 +100,7 @@ fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {
     }
     set!(
         format,
+        layout,
         precision,
         size,
         quality,

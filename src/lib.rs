@@ -201,6 +201,22 @@ impl OutputFormat {
     }
 }
 
+/// How EXR files lay out a cube level (`--layout`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum ExrLayout {
+    /// One `N x 6N` image, faces top to bottom in face order.
+    #[default]
+    Strip,
+    /// One horizontal cross `4N x 3N` (cmft/cmgen's layout), empty cells 0.
+    Cross,
+    /// Six `N x N` images, `<product>_mip<k>_<px|nx|py|ny|pz|nz>.exr`.
+    Faces,
+    /// One lat-long image `4N x 2N` (area-weighted, every texel's energy kept).
+    Latlong,
+}
+
 /// What a finished bake wrote and computed.
 #[derive(Clone, Debug)]
 pub struct Outputs {

@@ -57,6 +57,9 @@ enum Command {
         /// File formats.
         #[arg(long, value_enum, default_value = "ktx2")]
         format: OutputFormat,
+        /// How EXR files lay out a cube level.
+        #[arg(long, value_enum, default_value = "strip")]
+        layout: iblbake::ExrLayout,
         /// Face size of the skybox and specular level 0.
         #[arg(long, default_value_t = 256)]
         size: usize,
@@ -255,6 +258,7 @@ fn run(cmd: Command) -> Result<(), String> {
             profile,
             name,
             format,
+            layout,
             size,
             source_size,
             levels,
@@ -298,6 +302,7 @@ fn run(cmd: Command) -> Result<(), String> {
                     None => Products::ALL,
                 },
                 format,
+                layout,
                 precision: precision.unwrap_or(base.precision),
                 zstd: match zstd {
                     Some(0) => None,

@@ -197,20 +197,66 @@ fn stage_cube(
     }
     if format.exr() {
         for (k, level) in chain.iter().enumerate() {
-            let file = if levels == 1 {
-                format!("{product}.exr")
+            let stem = if levels == 1 {
+                product.to_string()
             } else {
-                format!("{product}_mip{k}.exr")
+                format!("{product}_mip{k}")
             };
-            let bytes = encode::exr::encode_cube_level(level, Path::new(&file))?;
-            files.push(FileInfo {
-                path: file.clone(),
-                container: "exr",
-                format: "RGB float32, faces stacked N x 6N".into(),
-                levels: k.to_string(),
-                blake3: hash(&bytes),
-            });
-            st.add(&file, &bytes)?;
+            let n = level.size;
+            let images: Vec<(String, Vec<u8>, String)> = match opts.layout {
+                crate::ExrLayout::Strip => {
+                    let file = format!("{stem}.exr");
+                    let bytes = encode::exr::encode_cube_level(level, Path::new(&file))?;
+                    vec![(file, bytes, "RGB float32, faces stacked N x 6N".into())]
+                }
+                crate::ExrLayout::Cross => {
+                    let file = format!("{stem}.exr");
+                    let bytes = encode::exr::encode_cube_cross(level, Path::new(&file))?;
+                    vec![(
+                        file,
+                        bytes,
+                        format!(
+                            "RGB float32, horizontal cross {} x {} (+Y over -X +Z +X -Z over -Y)",
+                            4 * n,
+                            3 * n
+                        ),
+                    )]
+                }
+                crate::ExrLayout::Faces => crate::input::faces::NAMES[0]
+                    .iter()
+                    .enumerate()
+                    .map(|(f, face)| {
+                        let file = format!("{stem}_{face}.exr");
+                        let bytes = encode::exr::encode_cube_face(level, f, Path::new(&file))?;
+                        Ok((file, bytes, format!("RGB float32, face {face} {n} x {n}")))
+                    })
+                    .collect::<Result<_>>()?,
+                crate::ExrLayout::Latlong => {
+                    let file = format!("{stem}.exr");
+                    // The energy-exact area resample (the one cube inputs are read with).
+                    let ll = crate::input::layout::cube_to_latlong(level);
+                    let bytes =
+                        encode::exr::encode_rgb(ll.width, ll.height, &ll.pixels, Path::new(&file))?;
+                    vec![(
+                        file,
+                        bytes,
+                        format!(
+                            "RGB float32, lat-long {} x {} (area-weighted, energy-exact)",
+                            ll.width, ll.height
+                        ),
+                    )]
+                }
+            };
+            for (file, bytes, what) in images {
+                files.push(FileInfo {
+                    path: file.clone(),
+                    container: "exr",
+                    format: what,
+                    levels: k.to_string(),
+                    blake3: hash(&bytes),
+                });
+                st.add(&file, &bytes)?;
+            }
             if let Some((w, h, _)) = latlong.filter(|l| k < l.2) {
                 let file = format!("{product}_mip{k}_latlong.exr");
                 let bytes = encode::exr::encode_latlong(level, w, h, Path::new(&file))?;

@@ -363,3 +363,64 @@ fn ldr_inputs_are_srgb_decoded_warned_about_and_exposure_scales_them() {
         }
     }
 }
+
+#[test]
+fn every_exr_output_layout_reads_back_as_an_input_that_bakes_the_same() {
+    let env = common::load_fixture("interior.exr");
+    let want = bake::bake(&env, &opts()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for layout in [
+        iblbake::ExrLayout::Strip,
+        iblbake::ExrLayout::Cross,
+        iblbake::ExrLayout::Faces,
+        iblbake::ExrLayout::Latlong,
+    ] {
+        let out = dir.path().join(format!("{layout:?}"));
+        let o = Options {
+            products: Products::SKYBOX,
+            format: iblbake::OutputFormat::Exr,
+            layout,
+            ..Options::default()
+        };
+        let res = iblbake::Bake::new(common::fixture("interior.exr"))
+            .options(o)
+            .out_dir(&out)
+            .run()
+            .unwrap();
+        let m = res.manifest.unwrap();
+        let files = &m.products.skybox.as_ref().unwrap().files;
+        let level0: Vec<&str> = files
+            .iter()
+            .filter(|f| f.levels == "0")
+            .map(|f| f.path.as_str())
+            .collect();
+        let input = match layout {
+            iblbake::ExrLayout::Faces => {
+                assert_eq!(level0.len(), 6, "{level0:?}");
+                out.join("skybox_mip0_{face}.exr")
+            }
+            _ => {
+                assert_eq!(level0, ["skybox_mip0.exr"]);
+                out.join("skybox_mip0.exr")
+            }
+        };
+        let e = bake_error(&input, &want);
+        println!("--layout {layout:?} read back: {:.3} %", 100.0 * e);
+        assert!(
+            e <= BOUND,
+            "{layout:?}: {:.3} % from the lat-long's bake",
+            100.0 * e
+        );
+    }
+    // --layout without EXR output is refused.
+    let e = iblbake::Bake::new(common::fixture("interior.exr"))
+        .options(Options {
+            layout: iblbake::ExrLayout::Cross,
+            ..Options::default()
+        })
+        .out_dir(dir.path().join("none"))
+        .run()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--layout"), "{e}");
+}

@@ -43,6 +43,27 @@ pub fn encode_cube_level(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
     encode_rgb(cube.size, 6 * cube.size, &cube.data, name)
 }
 
+/// One cube level as a horizontal cross `4N x 3N` (cmft/cmgen's layout, the empty cells 0).
+pub fn encode_cube_cross(cube: &Cube, name: &Path) -> Result<Vec<u8>> {
+    let n = cube.size;
+    let cells = crate::input::layout::cross_cells(false);
+    let mut px = vec![[0.0f32; 3]; 12 * n * n];
+    for (f, &(cx, cy, _)) in cells.iter().enumerate() {
+        for y in 0..n {
+            for x in 0..n {
+                px[(cy * n + y) * 4 * n + cx * n + x] = cube.texel(f, x, y);
+            }
+        }
+    }
+    encode_rgb(4 * n, 3 * n, &px, name)
+}
+
+/// Face `face` of a cube level as an `N x N` image.
+pub fn encode_cube_face(cube: &Cube, face: usize, name: &Path) -> Result<Vec<u8>> {
+    let n = cube.size;
+    encode_rgb(n, n, &cube.data[face * n * n..(face + 1) * n * n], name)
+}
+
 /// A lat-long view of a cube level: `width x height`, each pixel the seamless bilinear
 /// lookup of the level at the pixel centre's direction (CONVENTIONS mapping).
 pub fn encode_latlong(cube: &Cube, width: usize, height: usize, name: &Path) -> Result<Vec<u8>> {

@@ -49,8 +49,9 @@ pub enum Laid {
     Cube(Cube, &'static str),
 }
 
-/// Face cells `(column, row, turned by 180 degrees)` of a cross, in face order.
-fn cross_cells(vertical: bool) -> [(usize, usize, bool); 6] {
+/// Face cells `(column, row, turned by 180 degrees)` of a cross, in face order (also how
+/// `--layout cross` writes one).
+pub fn cross_cells(vertical: bool) -> [(usize, usize, bool); 6] {
     if vertical {
         [
             (2, 1, false),
