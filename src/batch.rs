@@ -259,3 +259,315 @@ pub fn run_job(m: &Manifest, index: usize, base: &Path) -> JobReport {
         error,
     }
 }
+
+/// Where `--shard auto` found its shard.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AutoShard {
+    /// 0-based shard index.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+    /// The scheduler and the variables read, for the log.
+    pub source: String,
+}
+
+/// The shard `--shard auto` takes from a scheduler's environment (`var` reads a variable):
+/// Slurm array jobs (`SLURM_ARRAY_TASK_ID` with `SLURM_ARRAY_TASK_COUNT`, or the
+/// `SLURM_ARRAY_TASK_MIN`/`MAX` pair and `SLURM_ARRAY_TASK_STEP`), Kubernetes Indexed Jobs
+/// (`JOB_COMPLETION_INDEX`, the count from `shards` or `JOB_COMPLETION_COUNT`) and GitLab
+/// `parallel:` (`CI_NODE_INDEX`/`CI_NODE_TOTAL`, 1-based). `shards` (`--shards N`) must agree
+/// with a scheduler that states its count. An absent, unparsable or inconsistent variable,
+/// or two schedulers at once, is a one-line error.
+pub fn shard_from_env(
+    var: impl Fn(&str) -> Option<String>,
+    shards: Option<usize>,
+) -> Result<AutoShard> {
+    let bad = |m: String| Error::Option(format!("--shard auto: {m}"));
+    let num = |name: &str| -> Result<Option<usize>> {
+        match var(name) {
+            None => Ok(None),
+            Some(v) => v
+                .trim()
+                .parse::<usize>()
+                .map(Some)
+                .map_err(|_| bad(format!("{name}={v} is not a whole number"))),
+        }
+    };
+    let present: Vec<&str> = [
+        ("SLURM_ARRAY_TASK_ID", "Slurm"),
+        ("JOB_COMPLETION_INDEX", "Kubernetes"),
+        ("CI_NODE_INDEX", "GitLab"),
+    ]
+    .iter()
+    .filter(|(v, _)| var(v).is_some())
+    .map(|(_, s)| *s)
+    .collect();
+    if present.len() > 1 {
+        return Err(bad(format!(
+            "variables of several schedulers are set ({}): run under one",
+            present.join(", ")
+        )));
+    }
+    let agree = |count: usize, from: &str| -> Result<()> {
+        match shards {
+            Some(s) if s != count => {
+                Err(bad(format!("--shards {s} disagrees with {from} = {count}")))
+            }
+            _ => Ok(()),
+        }
+    };
+    let checked = |index: usize, count: usize, source: String| -> Result<AutoShard> {
+        if count == 0 || index >= count {
+            return Err(bad(format!("{source} gives shard {index} of {count}")));
+        }
+        Ok(AutoShard {
+            index,
+            count,
+            source,
+        })
+    };
+    match present.first().copied() {
+        Some("Slurm") => {
+            let id = num("SLURM_ARRAY_TASK_ID")?.expect("present");
+            let (min, max) = (num("SLURM_ARRAY_TASK_MIN")?, num("SLURM_ARRAY_TASK_MAX")?);
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+            let stated = num("SLURM_ARRAY_TASK_COUNT")?;
+            let (index, count) = match (min, max, stated) {
+                (Some(lo), Some(hi), c) => {
+                    if hi < lo || id < lo || id > hi || (id - lo) % step != 0 {
+                        return Err(bad(format!(
+                            "SLURM_ARRAY_TASK_ID={id} is not in the array {lo}-{hi}:{step}"
+                        )));
+                    }
+                    let count = (hi - lo) / step + 1;
+                    if let Some(c) = c.filter(|&c| c != count) {
+                        return Err(bad(format!(
+                            "SLURM_ARRAY_TASK_COUNT={c} disagrees with the array {lo}-{hi}:{step} ({count} tasks)"
+                        )));
+                    }
+                    ((id - lo) / step, count)
+                }
+                (None, None, Some(c)) => (id, c),
+                _ => {
+                    return Err(bad(
+                        "SLURM_ARRAY_TASK_ID is set without SLURM_ARRAY_TASK_COUNT or the SLURM_ARRAY_TASK_MIN/MAX pair".into(),
+                    ))
+                }
+            };
+            agree(count, "the Slurm array's task count")?;
+            checked(index, count, format!("Slurm array task {id} ({index} of {count})"))
+        }
+        Some("Kubernetes") => {
+            let index = num("JOB_COMPLETION_INDEX")?.expect("present");
+            let count = match (shards, num("JOB_COMPLETION_COUNT")?) {
+                (Some(s), Some(c)) if s != c => {
+                    return Err(bad(format!("--shards {s} disagrees with JOB_COMPLETION_COUNT={c}")))
+                }
+                (Some(s), _) => s,
+                (None, Some(c)) => c,
+                (None, None) => {
+                    return Err(bad(
+                        "JOB_COMPLETION_INDEX is set, but not the count: pass --shards N (the Job's completions) or set JOB_COMPLETION_COUNT".into(),
+                    ))
+                }
+            };
+            checked(index, count, format!("Kubernetes Indexed Job completion {index} of {count}"))
+        }
+        Some(_) => {
+            let index = num("CI_NODE_INDEX")?.expect("present");
+            let total = num("CI_NODE_TOTAL")?.ok_or_else(|| {
+                bad("CI_NODE_INDEX is set without CI_NODE_TOTAL".into())
+            })?;
+            if index == 0 {
+                return Err(bad("CI_NODE_INDEX=0, but GitLab counts nodes from 1".into()));
+            }
+            agree(total, "CI_NODE_TOTAL")?;
+            checked(index - 1, total, format!("GitLab parallel node {index} of {total}"))
+        }
+        None => Err(bad(
+            "no scheduler's variables are set (SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or CI_NODE_INDEX)".into(),
+        )),
+    }
+}
+
+/// One shard's summary as `iblbake batch --summary-dir` writes it.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct ShardSummary {
+    /// BLAKE3 of the manifest's bytes.
+    pub manifest: String,
+    /// `i/n`, or `null` for the whole batch.
+    pub shard: Option<String>,
+    /// The jobs this shard ran.
+    pub jobs: Vec<MergedJob>,
+    /// Jobs that failed.
+    pub failed: usize,
+}
+
+/// A job as a shard summary records it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MergedJob {
+    /// Index in the manifest.
+    pub index: usize,
+    /// Input as written in the manifest.
+    pub input: String,
+    /// Output directory as written in the manifest.
+    pub out: String,
+    /// `baked`, `cached` or `failed`.
+    pub status: String,
+    /// File names in the output directory and their BLAKE3.
+    pub files: Vec<(String, String)>,
+    /// The error, when failed.
+    pub error: Option<String>,
+}
+
+impl MergedJob {
+    /// The record of `r`, with file names relative to the job's output directory.
+    pub fn of(r: &JobReport) -> Self {
+        MergedJob {
+            index: r.index,
+            input: r.input.clone(),
+            out: r.out.clone(),
+            status: r.status.to_string(),
+            files: r
+                .files
+                .iter()
+                .map(|(p, h)| {
+                    let name = Path::new(p)
+                        .file_name()
+                        .map_or_else(|| p.clone(), |n| n.to_string_lossy().into_owned());
+                    (name, h.clone())
+                })
+                .collect(),
+            error: r.error.clone(),
+        }
+    }
+}
+
+/// The file name of shard `i` of `n`'s summary.
+pub fn summary_name(shard: Option<(usize, usize)>) -> String {
+    match shard {
+        Some((i, n)) => format!("shard-{i:04}-of-{n:04}.json"),
+        None => "shard-all.json".into(),
+    }
+}
+
+/// Merges the shard summaries found in `dirs` (`shard-*.json`) for manifest `m` (whose bytes
+/// hash to `manifest_hash`, paths relative to `base`): every job exactly once, each with the
+/// manifest's input and output, every file present with its recorded BLAKE3. The merged
+/// summary lists the jobs in order.
+pub fn merge(
+    m: &Manifest,
+    manifest_hash: &str,
+    base: &Path,
+    dirs: &[PathBuf],
+) -> Result<ShardSummary> {
+    let bad = |m: String| Error::Option(format!("--merge: {m}"));
+    let mut seen: Vec<Option<(MergedJob, PathBuf)>> = vec![None; m.job.len()];
+    let mut summaries = 0;
+    for dir in dirs {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|source| Error::Read {
+                path: dir.clone(),
+                source,
+            })?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("shard-") && n.ends_with(".json"))
+            })
+            .collect();
+        names.sort();
+        for p in names {
+            let text = std::fs::read(&p).map_err(|source| Error::Read {
+                path: p.clone(),
+                source,
+            })?;
+            let s: ShardSummary = serde_json::from_slice(&text).map_err(|e| Error::Decode {
+                path: p.clone(),
+                reason: format!("not a shard summary: {e}"),
+            })?;
+            if s.manifest != manifest_hash {
+                return Err(bad(format!(
+                    "{} was made from another manifest (BLAKE3 {} against {manifest_hash})",
+                    p.display(),
+                    s.manifest
+                )));
+            }
+            summaries += 1;
+            for j in s.jobs {
+                let Some(slot) = seen.get_mut(j.index) else {
+                    return Err(bad(format!(
+                        "{} holds job {}, but the manifest has {} jobs",
+                        p.display(),
+                        j.index,
+                        m.job.len()
+                    )));
+                };
+                if let Some((_, first)) = slot {
+                    return Err(bad(format!(
+                        "job {} is in {} and in {}: a job must run once",
+                        j.index,
+                        first.display(),
+                        p.display()
+                    )));
+                }
+                let want = &m.job[j.index];
+                if j.input != want.input.display().to_string()
+                    || j.out != want.out.display().to_string()
+                {
+                    return Err(bad(format!(
+                        "{}: job {} is {} -> {}, but the manifest says {} -> {}",
+                        p.display(),
+                        j.index,
+                        j.input,
+                        j.out,
+                        want.input.display(),
+                        want.out.display()
+                    )));
+                }
+                *slot = Some((j, p.clone()));
+            }
+        }
+    }
+    if summaries == 0 {
+        return Err(bad(
+            "no shard-*.json summaries in the directories given".into()
+        ));
+    }
+    let missing: Vec<String> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.is_none())
+        .map(|(k, _)| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(bad(format!("no shard ran job(s) {}", missing.join(", "))));
+    }
+    let jobs: Vec<MergedJob> = seen.into_iter().map(|s| s.expect("checked").0).collect();
+    for j in &jobs {
+        let dir = base.join(&j.out);
+        for (name, h) in &j.files {
+            let path = dir.join(name);
+            let bytes = std::fs::read(&path).map_err(|source| Error::Read {
+                path: path.clone(),
+                source,
+            })?;
+            let got = blake3::hash(&bytes).to_hex().to_string();
+            if &got != h {
+                return Err(bad(format!(
+                    "{}: BLAKE3 {got}, but job {}'s summary recorded {h}",
+                    path.display(),
+                    j.index
+                )));
+            }
+        }
+    }
+    let failed = jobs.iter().filter(|j| j.status == "failed").count();
+    Ok(ShardSummary {
+        manifest: manifest_hash.into(),
+        shard: None,
+        jobs,
+        failed,
+    })
+}

@@ -172,9 +172,22 @@ enum Command {
     Batch {
         /// The manifest.
         manifest: PathBuf,
-        /// Bake only shard i of n (0-based): jobs i, i + n, i + 2n, ...
+        /// Bake only shard i of n (0-based): jobs i, i + n, i + 2n, ...; `auto` takes it from
+        /// the scheduler (Slurm array, Kubernetes Indexed Job, GitLab parallel).
         #[arg(long)]
         shard: Option<String>,
+        /// With --shard auto: the number of shards, where the scheduler does not say
+        /// (Kubernetes: the Job's completions).
+        #[arg(long)]
+        shards: Option<usize>,
+        /// Write this shard's summary to DIR/shard-<i>-of-<n>.json (for --merge).
+        #[arg(long, conflicts_with = "merge")]
+        summary_dir: Option<PathBuf>,
+        /// Check the shard summaries in these directories against the manifest (every job
+        /// once, every file's BLAKE3) and write the merged summary to the first one's
+        /// merged.json; nothing is baked.
+        #[arg(long, num_args = 1.., conflicts_with = "shard")]
+        merge: Option<Vec<PathBuf>>,
         /// Print a machine-readable summary on stdout.
         #[arg(long)]
         json: bool,
@@ -225,10 +238,23 @@ fn main() -> ExitCode {
     if let Command::Batch {
         manifest,
         shard,
+        shards,
+        summary_dir,
+        merge,
         json,
     } = &cli.command
     {
-        return match batch(manifest, shard.as_deref(), *json) {
+        let result = match merge {
+            Some(dirs) => batch_merge(manifest, dirs, *json),
+            None => batch(
+                manifest,
+                shard.as_deref(),
+                *shards,
+                summary_dir.as_deref(),
+                *json,
+            ),
+        };
+        return match result {
             Ok(true) => ExitCode::SUCCESS,
             Ok(false) => ExitCode::from(2),
             Err(e) => {
@@ -499,20 +525,66 @@ fn scene_plan(
     Ok(iblbake::plan::plan(&scene, settings))
 }
 
-fn batch(path: &Path, shard: Option<&str>, json: bool) -> Result<bool, String> {
-    use iblbake::batch;
-    use std::io::IsTerminal;
-    let m = batch::read_manifest(path, |t| {
+/// Reads a batch manifest (TOML or JSON) and the BLAKE3 of its bytes.
+fn read_batch_manifest(path: &Path) -> Result<(iblbake::batch::Manifest, String), String> {
+    let m = iblbake::batch::read_manifest(path, |t| {
         toml::from_str(t).map_err(|e| {
             let line = e.span().map_or(0, |s| t[..s.start].lines().count().max(1));
             format!("line {line}: {}", e.message())
         })
     })
     .map_err(|e| e.to_string())?;
-    let shard = shard
-        .map(batch::parse_shard)
-        .transpose()
+    let hash = iblbake::input::hash_file(path).map_err(|e| e.to_string())?;
+    Ok((m, hash))
+}
+
+/// `batch --merge`: `Ok(false)` when a merged job had failed.
+fn batch_merge(path: &Path, dirs: &[PathBuf], json: bool) -> Result<bool, String> {
+    let (m, hash) = read_batch_manifest(path)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let merged = iblbake::batch::merge(&m, &hash, base, dirs).map_err(|e| e.to_string())?;
+    let text = serde_json::to_string_pretty(&merged).map_err(|e| e.to_string())?;
+    let out = dirs[0].join("merged.json");
+    let mut st = output::Staging::new(&dirs[0]).map_err(|e| e.to_string())?;
+    st.add("merged.json", text.as_bytes())
         .map_err(|e| e.to_string())?;
+    st.commit().map_err(|e| e.to_string())?;
+    if json {
+        println!("{text}");
+    }
+    eprintln!(
+        "merged {} jobs from {} into {}: every job once, every file's BLAKE3 checked; {} failed",
+        merged.jobs.len(),
+        dirs.len(),
+        out.display(),
+        merged.failed
+    );
+    Ok(merged.failed == 0)
+}
+
+fn batch(
+    path: &Path,
+    shard: Option<&str>,
+    shards: Option<usize>,
+    summary_dir: Option<&Path>,
+    json: bool,
+) -> Result<bool, String> {
+    use iblbake::batch;
+    use std::io::IsTerminal;
+    let (m, manifest_hash) = read_batch_manifest(path)?;
+    if shards.is_some() && shard != Some("auto") {
+        return Err("invalid option: --shards goes with --shard auto".into());
+    }
+    let shard = match shard {
+        Some("auto") => {
+            let s = batch::shard_from_env(|v| std::env::var(v).ok(), shards)
+                .map_err(|e| e.to_string())?;
+            eprintln!("shard {}/{} from {}", s.index, s.count, s.source);
+            Some((s.index, s.count))
+        }
+        Some(s) => Some(batch::parse_shard(s).map_err(|e| e.to_string())?),
+        None => None,
+    };
     let jobs = batch::shard_jobs(m.job.len(), shard.unwrap_or((0, 1)));
     let base = path.parent().unwrap_or(Path::new("."));
     let tty = std::io::stderr().is_terminal();
@@ -543,6 +615,19 @@ fn batch(path: &Path, shard: Option<&str>, json: bool) -> Result<bool, String> {
         reports.push(r);
     }
     let failed = reports.iter().filter(|r| r.status == "failed").count();
+    if let Some(dir) = summary_dir {
+        let summary = batch::ShardSummary {
+            manifest: manifest_hash,
+            shard: shard.map(|(i, n)| format!("{i}/{n}")),
+            jobs: reports.iter().map(batch::MergedJob::of).collect(),
+            failed,
+        };
+        let text = serde_json::to_vec_pretty(&summary).map_err(|e| e.to_string())?;
+        let mut st = output::Staging::new(dir).map_err(|e| e.to_string())?;
+        st.add(&batch::summary_name(shard), &text)
+            .map_err(|e| e.to_string())?;
+        st.commit().map_err(|e| e.to_string())?;
+    }
     if json {
         let summary = serde_json::json!({
             "jobs": reports,

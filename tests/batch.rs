@@ -196,3 +196,201 @@ fn a_manifest_job_can_name_an_engine_profile() {
         .join("plain/sunrise_specular_rgb9e5.ktx2")
         .exists());
 }
+
+fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
+    let map: std::collections::HashMap<String, String> = pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    move |k| map.get(k).cloned()
+}
+
+#[test]
+fn shard_auto_reads_slurm_kubernetes_and_gitlab_and_refuses_what_does_not_add_up() {
+    use iblbake::batch::shard_from_env;
+    let at = |pairs: &[(&str, &str)], shards: Option<usize>| {
+        shard_from_env(env_of(pairs), shards).map(|s| (s.index, s.count))
+    };
+    // Slurm: the count, or the min/max pair (an array 3-9 is 7 tasks, task 5 is the third).
+    assert_eq!(
+        at(
+            &[
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "4")
+            ],
+            None
+        )
+        .unwrap(),
+        (2, 4)
+    );
+    assert_eq!(
+        at(
+            &[
+                ("SLURM_ARRAY_TASK_ID", "5"),
+                ("SLURM_ARRAY_TASK_MIN", "3"),
+                ("SLURM_ARRAY_TASK_MAX", "9")
+            ],
+            None
+        )
+        .unwrap(),
+        (2, 7)
+    );
+    assert_eq!(
+        at(
+            &[
+                ("SLURM_ARRAY_TASK_ID", "7"),
+                ("SLURM_ARRAY_TASK_MIN", "1"),
+                ("SLURM_ARRAY_TASK_MAX", "9"),
+                ("SLURM_ARRAY_TASK_STEP", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "5"),
+            ],
+            None
+        )
+        .unwrap(),
+        (3, 5)
+    );
+    // Kubernetes: the index, the count from --shards or JOB_COMPLETION_COUNT.
+    assert_eq!(
+        at(&[("JOB_COMPLETION_INDEX", "0")], Some(3)).unwrap(),
+        (0, 3)
+    );
+    assert_eq!(
+        at(
+            &[("JOB_COMPLETION_INDEX", "2"), ("JOB_COMPLETION_COUNT", "3")],
+            None
+        )
+        .unwrap(),
+        (2, 3)
+    );
+    // GitLab: 1-based.
+    assert_eq!(
+        at(&[("CI_NODE_INDEX", "1"), ("CI_NODE_TOTAL", "4")], None).unwrap(),
+        (0, 4)
+    );
+    assert_eq!(
+        at(&[("CI_NODE_INDEX", "4"), ("CI_NODE_TOTAL", "4")], None).unwrap(),
+        (3, 4)
+    );
+    // What does not add up.
+    for (pairs, shards, says) in [
+        (vec![], None, "no scheduler"),
+        (
+            vec![("SLURM_ARRAY_TASK_ID", "1")],
+            None,
+            "without SLURM_ARRAY_TASK_COUNT",
+        ),
+        (
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "x"),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+            ],
+            None,
+            "not a whole number",
+        ),
+        (
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "4"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ],
+            None,
+            "shard 4 of 4",
+        ),
+        (
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "9"),
+            ],
+            None,
+            "disagrees",
+        ),
+        (
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+            ],
+            Some(3),
+            "disagrees",
+        ),
+        (vec![("JOB_COMPLETION_INDEX", "1")], None, "--shards"),
+        (
+            vec![("CI_NODE_INDEX", "0"), ("CI_NODE_TOTAL", "2")],
+            None,
+            "from 1",
+        ),
+        (vec![("CI_NODE_INDEX", "1")], None, "without CI_NODE_TOTAL"),
+        (
+            vec![
+                ("CI_NODE_INDEX", "1"),
+                ("CI_NODE_TOTAL", "2"),
+                ("JOB_COMPLETION_INDEX", "0"),
+            ],
+            Some(2),
+            "several schedulers",
+        ),
+    ] {
+        let e = shard_from_env(env_of(&pairs), shards)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(says) && !e.contains('\n'), "{pairs:?}: {e}");
+    }
+}
+
+#[test]
+fn merge_checks_every_job_once_and_every_files_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = write_manifest(dir.path());
+    let sums = dir.path().join("summaries");
+    let ms = m.to_str().unwrap();
+    let s = sums.to_str().unwrap();
+    // Shard 0 of 2 through Slurm's variables, shard 1 through GitLab's.
+    let o = Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args(["batch", ms, "--shard", "auto", "--summary-dir", s])
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .env("SLURM_ARRAY_TASK_COUNT", "2")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("from Slurm array task 0"));
+    // Only one shard: job 1 is missing.
+    let (code, _, err) = batch(&[ms, "--merge", s]);
+    assert_eq!(code, 1);
+    assert!(err.contains("no shard ran job(s) 1"), "{err}");
+    let o = Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args(["batch", ms, "--shard", "auto", "--summary-dir", s])
+        .env("CI_NODE_INDEX", "2")
+        .env("CI_NODE_TOTAL", "2")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("GitLab parallel node 2 of 2"));
+    // Both: every job once (job 1 failed in its shard: the merge says so in its exit code).
+    let (code, v, err) = batch(&[ms, "--merge", s, "--json"]);
+    assert_eq!(code, 2, "{err}");
+    let idx: Vec<u64> = v["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(idx, [0, 1, 2]);
+    assert_eq!(v["failed"], 1);
+    assert!(sums.join("merged.json").exists());
+    // A job twice.
+    std::fs::copy(
+        sums.join("shard-0000-of-0002.json"),
+        sums.join("shard-0000-of-0002-copy.json"),
+    )
+    .unwrap();
+    let (code, _, err) = batch(&[ms, "--merge", s]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("job 0 is in") && err.contains("must run once"),
+        "{err}"
+    );
+    std::fs::remove_file(sums.join("shard-0000-of-0002-copy.json")).unwrap();
+    // A file changed after its shard recorded it.
+    std::fs::write(dir.path().join("out/studio/sh9.rs"), "// changed\n").unwrap();
+    let (code, _, err) = batch(&[ms, "--merge", s]);
+    assert_eq!(code, 1);
+    assert!(err.contains("sh9.rs") && err.contains("BLAKE3"), "{err}");
+}
