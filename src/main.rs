@@ -553,9 +553,10 @@ fn batch_merge(path: &Path, dirs: &[PathBuf], json: bool) -> Result<bool, String
         println!("{text}");
     }
     eprintln!(
-        "merged {} jobs from {} into {}: every job once, every file's BLAKE3 checked; {} failed",
+        "merged {} jobs from the shard summaries in {} director{} into {}: every job once, every file's BLAKE3 checked; {} failed",
         merged.jobs.len(),
         dirs.len(),
+        if dirs.len() == 1 { "y" } else { "ies" },
         out.display(),
         merged.failed
     );

@@ -12,6 +12,7 @@ mod formats;
 mod golden;
 mod oiio;
 mod peers;
+mod slurm;
 mod test;
 
 fn root() -> PathBuf {
@@ -32,8 +33,9 @@ fn main() {
         Some("engines") => engines::run(&args[1..]),
         Some("formats") => formats::run(&args[1..]),
         Some("peers") => peers::run(&args[1..]),
+        Some("slurm") => slurm::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | oiio | engines | formats | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | oiio | engines | formats | golden>"
                 .to_string(),
         ),
     };

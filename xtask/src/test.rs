@@ -1,7 +1,8 @@
 //! `cargo xtask test`: the whole test suite, as CI runs it: formatting, clippy with warnings
 //! denied, every test of the workspace in release (the brute-force references are heavy),
 //! then the OpenImageIO comparison (`cargo xtask oiio`) and the engines' own loaders
-//! (`cargo xtask engines`).
+//! (`cargo xtask engines`). `cargo xtask slurm` is not part of it (it installs packages
+//! and starts daemons): one line says so.
 
 use crate::root;
 use std::process::Command;
@@ -38,5 +39,6 @@ pub fn run(args: &[String]) -> Result<(), String> {
     // The engines' own loaders on profile bakes (builds bevy_image, installs npm filament).
     println!("==> cargo xtask engines");
     crate::engines::run(&[])?;
+    println!("slurm: skipped (`cargo xtask slurm` installs slurm-wlm and munge, starts a one-node cluster and checks sharded batches against one machine; see docs/pipelines.md)");
     Ok(())
 }
