@@ -33,6 +33,8 @@ pub mod input;
 pub mod manifest;
 pub mod metrics;
 pub mod output;
+#[cfg(feature = "preview")]
+pub mod preview;
 pub mod products;
 pub mod profile;
 pub mod quadrature;

@@ -149,6 +149,18 @@ enum Command {
         /// Bake even if the output directory already holds this exact bake.
         #[arg(long)]
         force: bool,
+        /// Also write the contact sheet (`iblbake preview`) as OUT/preview.png.
+        #[arg(long)]
+        preview: bool,
+    },
+    /// Render a bake's contact sheet (PNG): every level as a lat-long strip and a sphere grid
+    /// shaded from the baked files as an engine shades them.
+    Preview {
+        /// The bake directory (default profile, KTX2).
+        dir: PathBuf,
+        /// The PNG to write.
+        #[arg(short, long, default_value = "sheet.png")]
+        out: PathBuf,
     },
     /// Print what a glTF scene (.gltf or .glb) needs baked, and why.
     Plan {
@@ -312,6 +324,7 @@ fn run(cmd: Command) -> Result<(), String> {
             latlong,
             threads,
             force,
+            preview,
         } => {
             if products.is_some() && scene.is_some() {
                 return Err(
@@ -396,6 +409,25 @@ fn run(cmd: Command) -> Result<(), String> {
                 .run()
                 .map_err(|e| e.to_string())?;
             summary(&res, t.elapsed().as_secs_f64());
+            if preview {
+                let sheet = write_preview(&out, &out.join("preview.png"))?;
+                println!(
+                    "wrote {} ({}x{})",
+                    out.join("preview.png").display(),
+                    sheet.0,
+                    sheet.1
+                );
+            }
+            Ok(())
+        }
+        Command::Preview { dir, out } => {
+            let t = std::time::Instant::now();
+            let (w, h) = write_preview(&dir, &out)?;
+            println!(
+                "wrote {} ({w}x{h}) in {:.2} s",
+                out.display(),
+                t.elapsed().as_secs_f64()
+            );
             Ok(())
         }
         Command::Plan {
@@ -507,6 +539,23 @@ fn run(cmd: Command) -> Result<(), String> {
             }
         }
     }
+}
+
+/// Renders the contact sheet of the bake in `dir` into `out` (atomically); its size.
+fn write_preview(dir: &Path, out: &Path) -> Result<(usize, usize), String> {
+    let products = iblbake::preview::Products::read(dir).map_err(|e| e.to_string())?;
+    let sheet = iblbake::preview::render(&products);
+    let png = sheet.png().map_err(|e| e.to_string())?;
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
+    let name = out
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| format!("{}: not a file name", out.display()))?;
+    let mut st =
+        output::Staging::new(parent.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
+    st.add(name, &png).map_err(|e| e.to_string())?;
+    st.commit().map_err(|e| e.to_string())?;
+    Ok((sheet.width, sheet.height))
 }
 
 /// Runs a batch; `Ok(false)` when some job failed.

@@ -1,0 +1,15 @@
+//! `iblbake preview`: a PNG contact sheet of a bake, shaded on the CPU as an engine shades
+//! from the baked files.
+//!
+//! - [`read`]: a bake directory's files back into cubes, the LUT and SH9 ([`Products`]);
+//! - [`shade`]: the split-sum shading of a sphere point (LUT, trilinear chain lookup,
+//!   irradiance or SH9), in linear radiance;
+//! - [`sheet`]: the layout (lat-long strips of every level, the sphere grid, labels), tone
+//!   mapping and PNG encoding.
+
+pub mod read;
+pub mod shade;
+pub mod sheet;
+
+pub use read::Products;
+pub use sheet::{render, Sheet};

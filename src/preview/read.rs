@@ -1,0 +1,169 @@
+//! A bake's products, in memory: read back from a bake directory, or taken from a [`Baked`].
+
+use crate::bake::Baked;
+use crate::cube::Cube;
+use crate::error::{Error, Result};
+use crate::products::lut::Lut;
+use std::path::Path;
+
+/// What the contact sheet shades from.
+pub struct Products {
+    /// The skybox chain (finest first).
+    pub skybox: Vec<Cube>,
+    /// The specular chain and each level's roughness.
+    pub specular: Option<(Vec<Cube>, Vec<f32>)>,
+    /// The sheen chain and each level's roughness.
+    pub sheen: Option<(Vec<Cube>, Vec<f32>)>,
+    /// The irradiance cube (`E / pi`).
+    pub irradiance: Option<Cube>,
+    /// SH9 irradiance coefficients.
+    pub sh9: Option<[[f64; 3]; 9]>,
+    /// The BRDF LUT.
+    pub lut: Option<Lut>,
+    /// What the bake is, for the sheet's title.
+    pub title: String,
+}
+
+impl Products {
+    /// The products of an in-memory bake.
+    pub fn from_baked(b: &Baked, title: &str) -> Self {
+        let levels = |p: &[crate::products::specular::LevelPlan]| {
+            p.iter().map(|l| l.roughness).collect::<Vec<_>>()
+        };
+        Products {
+            skybox: b.skybox.clone().unwrap_or_default(),
+            specular: b.specular.as_ref().map(|(p, c)| (c.clone(), levels(p))),
+            sheen: b.sheen.as_ref().map(|(p, c, _)| (c.clone(), levels(p))),
+            irradiance: b.irradiance.clone(),
+            sh9: b.sh9.as_ref().map(|s| s.irradiance),
+            lut: b.lut.clone(),
+            title: title.to_string(),
+        }
+    }
+
+    /// Reads the default-profile KTX2 files and bake.json of `dir`.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let bad = |path: &Path, reason: String| Error::Decode {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let mpath = dir.join("bake.json");
+        let text = std::fs::read(&mpath).map_err(|source| Error::Read {
+            path: mpath.clone(),
+            source,
+        })?;
+        let m: serde_json::Value = serde_json::from_slice(&text)
+            .map_err(|e| bad(&mpath, format!("not a bake.json: {e}")))?;
+        let profile = m["options"]["profile"].as_str().unwrap_or("default");
+        if profile != "default" {
+            return Err(bad(
+                &mpath,
+                format!("the bake is for the {profile} profile; preview reads default-profile bakes (bake again without --profile)"),
+            ));
+        }
+        if !m["options"]["format"]
+            .as_str()
+            .is_some_and(|f| f == "ktx2" || f == "both")
+        {
+            return Err(bad(
+                &mpath,
+                "the bake wrote no KTX2 files; preview reads them (--format ktx2 or both)".into(),
+            ));
+        }
+        let cube_chain = |name: &str| -> Result<Option<Vec<Cube>>> {
+            let path = dir.join(format!("{name}.ktx2"));
+            if !path.exists() {
+                return Ok(None);
+            }
+            let bytes = std::fs::read(&path).map_err(|source| Error::Read {
+                path: path.clone(),
+                source,
+            })?;
+            let (precision, channels, levels) =
+                crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
+            let ch = match precision {
+                crate::Precision::Half | crate::Precision::Float32 => channels,
+                _ => 4,
+            };
+            let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
+            let n0 = r.header().pixel_width as usize;
+            Ok(Some(
+                levels
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| {
+                        let n = (n0 >> k).max(1);
+                        Cube::from_fn(n, |f, x, y| {
+                            let i = ((f * n + y) * n + x) * ch;
+                            [v[i], v[i + 1], v[i + 2]]
+                        })
+                    })
+                    .collect(),
+            ))
+        };
+        let roughness = |p: &str| -> Vec<f32> {
+            m["products"][p]["levels"]
+                .as_array()
+                .map(|ls| {
+                    ls.iter()
+                        .map(|l| l["roughness"].as_f64().unwrap_or(0.0) as f32)
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let lut = {
+            let path = dir.join("brdf_lut.ktx2");
+            if path.exists() {
+                let bytes = std::fs::read(&path).map_err(|source| Error::Read {
+                    path: path.clone(),
+                    source,
+                })?;
+                let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
+                let (w, h) = (
+                    r.header().pixel_width as usize,
+                    r.header().pixel_height as usize,
+                );
+                let (_, ch, levels) =
+                    crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
+                let v = &levels[0];
+                Some(Lut {
+                    width: w,
+                    height: h,
+                    data: (0..w * h).map(|i| [v[i * ch], v[i * ch + 1]]).collect(),
+                    sheen: (ch == 4).then(|| (0..w * h).map(|i| v[i * ch + 2]).collect()),
+                })
+            } else {
+                None
+            }
+        };
+        let sh9 = m["products"]["sh9"]["irradiance"].as_array().map(|rows| {
+            let mut out = [[0.0f64; 3]; 9];
+            for (o, r) in out.iter_mut().zip(rows) {
+                for (c, v) in o.iter_mut().zip(r.as_array().into_iter().flatten()) {
+                    *c = v.as_f64().unwrap_or(0.0);
+                }
+            }
+            out
+        });
+        let skybox = cube_chain("skybox")?.ok_or_else(|| {
+            bad(
+                &dir.join("skybox.ktx2"),
+                "missing: preview needs the skybox (bake it with --products including skybox)"
+                    .into(),
+            )
+        })?;
+        Ok(Products {
+            skybox,
+            specular: cube_chain("specular")?.map(|c| (c, roughness("specular"))),
+            sheen: cube_chain("sheen")?.map(|c| (c, roughness("sheen"))),
+            irradiance: cube_chain("irradiance")?.map(|mut c| c.remove(0)),
+            sh9,
+            lut,
+            title: format!(
+                "{} ({})",
+                dir.display(),
+                m["input"]["path"].as_str().unwrap_or("?")
+            ),
+        })
+    }
+}

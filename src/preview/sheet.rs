@@ -1,0 +1,288 @@
+//! The contact sheet: a title, every level of every cube chain as a lat-long strip with its
+//! roughness written under it, and a grid of spheres (roughness 0..1 across; rows: a white
+//! dielectric from the irradiance cube, the same from SH9, gold, a white metal, and cloth when
+//! the bake has sheen), tone mapped and encoded as PNG. Labels use the public-domain 8x8
+//! glyphs of `font8x8`; no system font is read. The bytes depend only on the products.
+//!
+//! Tone mapping (written on the sheet): linear radiance times `0.18 / mean luminance` of the
+//! skybox, then Reinhard `x / (1 + x)` per channel, then the sRGB transfer function.
+
+use super::read::Products;
+use super::shade::{Diffuse, Material, Shader};
+use crate::cube::SeamlessChain;
+use crate::equirect;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Width and height of a level's lat-long strip.
+pub const STRIP: (usize, usize) = (128, 64);
+/// Sphere diameter and grid cell, in pixels.
+pub const SPHERE: usize = 56;
+/// Grid cell side.
+pub const CELL: usize = 64;
+/// Columns of the sphere grid: roughness `0, 0.1, ..., 1`.
+pub const COLUMNS: usize = 11;
+/// Width of the row labels.
+pub const LABEL_W: usize = 136;
+/// Margin around everything.
+pub const MARGIN: usize = 8;
+/// Height of one line of text.
+pub const LINE: usize = 12;
+
+/// A rendered sheet: RGB8 pixels and where each part was drawn.
+pub struct Sheet {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Row-major sRGB bytes, 3 per pixel.
+    pub rgb: Vec<u8>,
+    /// Every label drawn: `(x, y, text)`, the top-left of its first glyph.
+    pub labels: Vec<(usize, usize, String)>,
+    /// The sphere grid's rows: `(name, y of the row's top)`.
+    pub rows: Vec<(String, usize)>,
+    /// Top-left of the grid's first sphere cell.
+    pub grid_origin: (usize, usize),
+    /// The exposure applied before the tone curve.
+    pub exposure: f32,
+}
+
+struct Canvas {
+    w: usize,
+    h: usize,
+    px: Vec<[u8; 3]>,
+    labels: Vec<(usize, usize, String)>,
+}
+
+const BACKGROUND: [u8; 3] = [24, 24, 28];
+const INK: [u8; 3] = [230, 230, 230];
+
+impl Canvas {
+    fn text(&mut self, x: usize, y: usize, s: &str) {
+        self.labels.push((x, y, s.to_string()));
+        for (i, ch) in s.chars().enumerate() {
+            // ASCII glyphs; anything else draws as a blank cell.
+            let glyph = font8x8::legacy::BASIC_LEGACY
+                .get(ch as usize)
+                .copied()
+                .unwrap_or([0; 8]);
+            for (gy, row) in glyph.iter().enumerate() {
+                for gx in 0..8 {
+                    if row >> gx & 1 == 1 {
+                        let (px, py) = (x + i * 8 + gx, y + gy);
+                        if px < self.w && py < self.h {
+                            self.px[py * self.w + px] = INK;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn put(&mut self, x: usize, y: usize, c: [u8; 3]) {
+        if x < self.w && y < self.h {
+            self.px[y * self.w + x] = c;
+        }
+    }
+}
+
+fn srgb(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let s = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Linear radiance to sRGB bytes under `exposure` and the Reinhard curve.
+pub fn tone(c: Vec3, exposure: f32) -> [u8; 3] {
+    let t = |x: f32| {
+        let x = (x * exposure).max(0.0);
+        x / (1.0 + x)
+    };
+    [srgb(t(c.x)), srgb(t(c.y)), srgb(t(c.z))]
+}
+
+/// The sphere grid's materials, by row name.
+pub fn materials(p: &Products) -> Vec<(&'static str, Material, Diffuse)> {
+    let white = Material {
+        base: [0.8, 0.8, 0.8],
+        metallic: 0.0,
+        sheen: [0.0; 3],
+    };
+    let mut rows = vec![("dielectric", white, Diffuse::Cube)];
+    if p.sh9.is_some() {
+        rows.push(("dielectric, SH9", white, Diffuse::Sh9));
+    }
+    rows.push((
+        "gold",
+        Material {
+            base: [1.0, 0.766, 0.336],
+            metallic: 1.0,
+            sheen: [0.0; 3],
+        },
+        Diffuse::Cube,
+    ));
+    rows.push((
+        "white metal",
+        Material {
+            base: [0.95, 0.95, 0.95],
+            metallic: 1.0,
+            sheen: [0.0; 3],
+        },
+        Diffuse::Cube,
+    ));
+    if p.sheen.is_some() {
+        rows.push((
+            "cloth (sheen)",
+            Material {
+                base: [0.2, 0.05, 0.05],
+                metallic: 0.0,
+                sheen: [0.9, 0.9, 0.9],
+            },
+            Diffuse::Cube,
+        ));
+    }
+    rows
+}
+
+/// The unit normal of sphere pixel `(x, y)` in a `d x d` square (`None` outside the disc);
+/// the camera looks along -Z, so the visible hemisphere faces +Z.
+pub fn sphere_normal(x: usize, y: usize, d: usize) -> Option<Vec3> {
+    let u = 2.0 * (x as f32 + 0.5) / d as f32 - 1.0;
+    let v = 1.0 - 2.0 * (y as f32 + 0.5) / d as f32;
+    let r2 = u * u + v * v;
+    (r2 < 1.0).then(|| Vec3::new(u, v, (1.0 - r2).sqrt()))
+}
+
+/// Renders the contact sheet of `p`.
+pub fn render(p: &Products) -> Sheet {
+    let shader = Shader::new(p);
+    let mean = p.skybox.first().map_or(1.0, |c| {
+        crate::bright::luminance(c.mean().map(|v| v as f32))
+    });
+    let exposure = (0.18 / mean.max(1e-12)) as f32;
+    // The strips: skybox level 0, every specular level, every sheen level.
+    let mut strips: Vec<(String, SeamlessChain, usize)> = Vec::new();
+    if !p.skybox.is_empty() {
+        strips.push(("skybox".into(), SeamlessChain::new(&p.skybox[..1]), 0));
+    }
+    for (name, chain) in [("r", &p.specular), ("sheen r", &p.sheen)] {
+        if let Some((c, levels)) = chain {
+            for (k, r) in levels.iter().enumerate() {
+                strips.push((
+                    format!("{name} {r:.2}"),
+                    SeamlessChain::new(std::slice::from_ref(&c[k])),
+                    0,
+                ));
+            }
+        }
+    }
+    let rows = materials(p);
+    let grid_w = LABEL_W + COLUMNS * CELL;
+    let per_row = ((grid_w - MARGIN) / (STRIP.0 + MARGIN)).max(1);
+    let strip_rows = strips.len().div_ceil(per_row);
+    let width = 2 * MARGIN + grid_w;
+    let strips_top = MARGIN + 2 * LINE;
+    let grid_top = strips_top + strip_rows * (STRIP.1 + LINE + MARGIN) + LINE;
+    let height = grid_top + rows.len() * CELL + 3 * LINE + MARGIN;
+    let mut cv = Canvas {
+        w: width,
+        h: height,
+        px: vec![BACKGROUND; width * height],
+        labels: Vec::new(),
+    };
+    cv.text(MARGIN, MARGIN, &format!("iblbake preview: {}", p.title));
+    for (i, (label, chain, _)) in strips.iter().enumerate() {
+        let (x0, y0) = (
+            MARGIN + (i % per_row) * (STRIP.0 + MARGIN),
+            strips_top + (i / per_row) * (STRIP.1 + LINE + MARGIN),
+        );
+        let px: Vec<[u8; 3]> = (0..STRIP.0 * STRIP.1)
+            .into_par_iter()
+            .map(|j| {
+                let d = equirect::pixel_dir(STRIP.0, STRIP.1, j % STRIP.0, j / STRIP.0).as_vec3();
+                tone(chain.sample(d, 0.0), exposure)
+            })
+            .collect();
+        for (j, c) in px.into_iter().enumerate() {
+            cv.put(x0 + j % STRIP.0, y0 + j / STRIP.0, c);
+        }
+        cv.text(x0, y0 + STRIP.1 + 2, label);
+    }
+    cv.text(
+        LABEL_W + MARGIN,
+        grid_top - LINE,
+        "roughness 0 .. 1 in steps of 0.1",
+    );
+    let mut row_tops = Vec::new();
+    let pad = (CELL - SPHERE) / 2;
+    for (ri, (name, m, from)) in rows.iter().enumerate() {
+        let top = grid_top + ri * CELL;
+        row_tops.push((name.to_string(), top));
+        cv.text(MARGIN, top + CELL / 2 - 4, name);
+        let cells: Vec<[u8; 3]> = (0..COLUMNS * SPHERE * SPHERE)
+            .into_par_iter()
+            .map(|j| {
+                let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+                let r = col as f32 / (COLUMNS - 1) as f32;
+                match sphere_normal(k % SPHERE, k / SPHERE, SPHERE) {
+                    Some(n) => tone(shader.shade(n, Vec3::Z, m, r, *from), exposure),
+                    None => BACKGROUND,
+                }
+            })
+            .collect();
+        for (j, c) in cells.into_iter().enumerate() {
+            let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+            cv.put(
+                MARGIN + LABEL_W + col * CELL + pad + k % SPHERE,
+                top + pad + k / SPHERE,
+                c,
+            );
+        }
+    }
+    cv.text(
+        MARGIN,
+        height - MARGIN - 2 * LINE,
+        &format!(
+            "tone map: x {exposure:.3} (0.18 / mean luminance {mean:.3}), Reinhard x/(1+x), sRGB"
+        ),
+    );
+    cv.text(
+        MARGIN,
+        height - MARGIN - LINE,
+        "split sum: LUT, chain trilinear at level(r), irradiance cube or SH9; view along -Z",
+    );
+    Sheet {
+        width,
+        height,
+        rgb: cv.px.into_iter().flatten().collect(),
+        labels: cv.labels,
+        rows: row_tops,
+        grid_origin: (MARGIN + LABEL_W, grid_top),
+        exposure,
+    }
+}
+
+impl Sheet {
+    /// The sheet as PNG bytes.
+    pub fn png(&self) -> crate::error::Result<Vec<u8>> {
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(
+                &self.rgb,
+                self.width as u32,
+                self.height as u32,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| crate::error::Error::Encode {
+                path: "sheet.png".into(),
+                reason: e.to_string(),
+            })?;
+        Ok(out)
+    }
+}
+
+use image::ImageEncoder as _;

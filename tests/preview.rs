@@ -1,0 +1,220 @@
+//! The contact sheet (`iblbake preview`): the CPU shading against brute-force integrals under
+//! a constant and an `a + b y` environment, the sheet's layout and labels, and its bytes.
+
+use glam::Vec3;
+use iblbake::bake::{self, Options};
+use iblbake::preview::shade::{Diffuse, Shader};
+use iblbake::preview::{self, Products};
+use iblbake::{Environment, GeometryTerm, Products as P};
+
+fn small(products: P) -> Options {
+    Options {
+        products,
+        size: 32,
+        irradiance_size: 16,
+        lut_size: 64,
+        precision: iblbake::Precision::Float32,
+        ..Options::default()
+    }
+}
+
+fn normals() -> Vec<Vec3> {
+    [
+        (0.0, 0.0),
+        (0.5, 0.2),
+        (-0.6, 0.5),
+        (0.1, -0.9),
+        (0.85, -0.3),
+    ]
+    .iter()
+    .map(|&(x, y): &(f32, f32)| Vec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt()).normalize())
+    .collect()
+}
+
+#[test]
+fn under_a_constant_sky_the_split_sum_spheres_equal_the_full_brdf_integral() {
+    let c = 0.7f32;
+    let env = Environment::from_fn(64, 32, |_| [c, c, c]);
+    let b = bake::bake(&env, &small(P::ALL)).unwrap();
+    let p = Products::from_baked(&b, "constant");
+    let s = Shader::new(&p);
+    for m in preview::sheet::materials(&p) {
+        for r in [0.0f32, 0.3, 0.6, 1.0] {
+            for n in normals() {
+                let got = s.shade(n, Vec3::Z, &m.1, r, m.2);
+                // The full BRDF under a constant sky: c_diff c + c (F0 A + B), with (A, B)
+                // the directional albedo by the library's brute-force tensor quadrature.
+                // The LUT holds texel centres and is read clamped to its edge (as a GPU
+                // sampler with clamp-to-edge does): the truth is taken where the lookup lands.
+                let half = 0.5 / 64.0;
+                let nv = (n.z as f64).clamp(half, 1.0 - half);
+                let rr = (r as f64).clamp(half, 1.0 - half);
+                let [a, bb] =
+                    iblbake::reference::lut_texel(nv, rr, GeometryTerm::SmithGgxCorrelated, 256);
+                let base = Vec3::from_array(m.1.base);
+                let f0 = Vec3::splat(0.04).lerp(base, m.1.metallic);
+                let want =
+                    base * (1.0 - m.1.metallic) * c + c * (f0 * a as f32 + Vec3::splat(bb as f32));
+                let err = (got - want).abs().max_element() / want.max_element();
+                // Bilinear interpolation between texel centres of a 64 x 64 LUT.
+                assert!(err < 0.005, "{} r {r} n {n}: {got} vs {want}", m.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn under_an_a_plus_b_y_sky_the_diffuse_term_is_the_analytic_irradiance() {
+    let (a, b) = (1.0f32, 0.6f32);
+    let env = Environment::from_fn(256, 128, |d| {
+        let v = a + b * d.y as f32;
+        [v, v, v]
+    });
+    let baked = bake::bake(&env, &small(P::IRRADIANCE | P::SH9)).unwrap();
+    let p = Products::from_baked(&baked, "a + b y");
+    let s = Shader::new(&p);
+    for n in normals().into_iter().chain([Vec3::Y, -Vec3::Y, Vec3::X]) {
+        // (1/pi) ∫ (a + b l.y) max(n.l, 0) dl = a + (2/3) b n.y.
+        let want = a + 2.0 / 3.0 * b * n.y;
+        // The cube is held to the irradiance product's 1 % (tests/diffuse_accuracy.rs); SH9
+        // represents a linear sky exactly, up to its projection's quadrature.
+        for (from, bound) in [(Diffuse::Cube, 0.01), (Diffuse::Sh9, 1e-3)] {
+            let got = s.irradiance(n, from).x;
+            assert!(
+                (got - want).abs() < bound * want,
+                "{from:?} n {n}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_sheet_is_laid_out_labelled_and_deterministic() {
+    let env = iblbake::input::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sunrise.exr"),
+        iblbake::NonFinitePolicy::Refuse,
+    )
+    .unwrap()
+    .env;
+    let b = bake::bake(&env, &small(P::ALL | P::SHEEN)).unwrap();
+    let p = Products::from_baked(&b, "sunrise");
+    let sheet = preview::render(&p);
+    use preview::sheet::*;
+    assert_eq!(sheet.width, 2 * MARGIN + LABEL_W + COLUMNS * CELL);
+    assert_eq!(sheet.rgb.len(), 3 * sheet.width * sheet.height);
+    let names: Vec<&str> = sheet.rows.iter().map(|r| r.0.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "dielectric",
+            "dielectric, SH9",
+            "gold",
+            "white metal",
+            "cloth (sheen)"
+        ]
+    );
+    // One strip label per level: the skybox, 3 specular levels (32..8 px), 3 sheen levels.
+    let text: Vec<&str> = sheet.labels.iter().map(|l| l.2.as_str()).collect();
+    for want in [
+        "skybox",
+        "r 0.00",
+        "r 0.50",
+        "r 1.00",
+        "sheen r 0.00",
+        "sheen r 1.00",
+    ] {
+        assert!(text.contains(&want), "{want} missing from {text:?}");
+    }
+    assert!(text
+        .iter()
+        .any(|t| t.starts_with("tone map: x ") && t.contains("Reinhard")));
+    // Each label's first glyph left ink on the sheet.
+    for (x, y, t) in &sheet.labels {
+        if t.starts_with(' ') {
+            continue;
+        }
+        let inked = (0..8).any(|gy| {
+            (0..8).any(|gx| {
+                let i = 3 * ((y + gy) * sheet.width + x + gx);
+                sheet.rgb[i..i + 3] == [230, 230, 230]
+            })
+        });
+        assert!(inked, "label '{t}' at ({x}, {y}) drew nothing");
+    }
+    // The spheres are lit: the centre of every cell is brighter than the background.
+    let (gx, gy) = sheet.grid_origin;
+    for row in 0..sheet.rows.len() {
+        for col in 0..COLUMNS {
+            let (x, y) = (gx + col * CELL + CELL / 2, gy + row * CELL + CELL / 2);
+            let i = 3 * (y * sheet.width + x);
+            assert!(
+                sheet.rgb[i..i + 3].iter().map(|&v| v as u32).sum::<u32>() > 3 * 28,
+                "cell {row} {col}"
+            );
+        }
+    }
+    let again = preview::render(&p);
+    assert_eq!(
+        sheet.rgb, again.rgb,
+        "the same products give the same sheet"
+    );
+    assert_eq!(sheet.png().unwrap(), again.png().unwrap());
+}
+
+#[test]
+fn preview_reads_a_bake_directory_and_the_cli_writes_the_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sunrise.exr");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args([
+            "bake",
+            fixture.to_str().unwrap(),
+            "-o",
+            dir.path().to_str().unwrap(),
+            "--size",
+            "32",
+            "--preview",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let png = dir.path().join("preview.png");
+    let img = image::open(&png).unwrap();
+    let from_dir = preview::render(&Products::read(dir.path()).unwrap());
+    assert_eq!(
+        (img.width() as usize, img.height() as usize),
+        (from_dir.width, from_dir.height)
+    );
+    let out = dir.path().join("sheet.png");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args([
+            "preview",
+            dir.path().to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&png).unwrap(),
+        "preview of the same bake, the same bytes"
+    );
+    // A profile bake is refused in one line.
+    let bevy = tempfile::tempdir().unwrap();
+    iblbake::Bake::new(&fixture)
+        .profile(iblbake::Profile::Bevy)
+        .options(
+            Options {
+                size: 16,
+                ..Options::default()
+            }
+            .with_profile(iblbake::Profile::Bevy),
+        )
+        .out_dir(bevy.path())
+        .run()
+        .unwrap();
+    let e = Products::read(bevy.path()).err().unwrap().to_string();
+    assert!(e.contains("bevy") && !e.contains('\n'), "{e}");
+}
