@@ -218,3 +218,76 @@ fn preview_reads_a_bake_directory_and_the_cli_writes_the_png() {
     let e = Products::read(bevy.path()).err().unwrap().to_string();
     assert!(e.contains("bevy") && !e.contains('\n'), "{e}");
 }
+
+#[test]
+fn the_brute_force_spheres_under_a_constant_sky_equal_the_full_brdf_integral() {
+    let c = 0.7f32;
+    let env = Environment::from_fn(256, 128, |_| [c, c, c]);
+    let src = iblbake::preview::reference::Source::new(&env);
+    let p = Products::from_baked(&bake::bake(&env, &small(P::ALL)).unwrap(), "constant");
+    for (name, m, _) in preview::sheet::materials(&p) {
+        for r in [0.0f32, 0.3, 0.6, 1.0] {
+            for n in normals() {
+                let got = src.shade(n, Vec3::Z, &m, r);
+                let nv = (n.z as f64).max(1e-4);
+                let [a, b] = iblbake::reference::lut_texel(
+                    nv,
+                    (r as f64).max(1e-3),
+                    GeometryTerm::SmithGgxCorrelated,
+                    256,
+                );
+                let base = Vec3::from_array(m.base);
+                let f0 = Vec3::splat(0.04).lerp(base, m.metallic);
+                let want =
+                    base * (1.0 - m.metallic) * c + c * (f0 * a as f32 + Vec3::splat(b as f32));
+                let err = (got - want).abs().max_element() / want.max_element();
+                // 24 x 32 half-vector nodes (midpoints, so the rings that cross n.l = 0 cost
+                // up to ~1 %) and 24 x 48 cosine nodes: the brute force's own accuracy.
+                assert!(err < 0.015, "{name} r {r} n {n}: {got} vs {want}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_mirrored_bake_shows_as_a_large_difference_against_the_brute_force_rows() {
+    let env = iblbake::input::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sunrise.exr"),
+        iblbake::NonFinitePolicy::Refuse,
+    )
+    .unwrap()
+    .env;
+    let w = env.width;
+    let mirrored = Environment {
+        width: w,
+        height: env.height,
+        pixels: (0..env.pixels.len())
+            .map(|i| env.pixels[i - i % w + (w - 1 - i % w)])
+            .collect(),
+    };
+    let o = small(P::ALL);
+    let good = preview::render(
+        &Products::from_baked(&bake::bake(&env, &o).unwrap(), "good").with_reference(&env),
+    );
+    let bad = preview::render(
+        &Products::from_baked(&bake::bake(&mirrored, &o).unwrap(), "mirrored").with_reference(&env),
+    );
+    for ((name, g), (_, b)) in good.differences.iter().zip(&bad.differences) {
+        let (mg, mb) = (
+            g.iter().sum::<f64>() / g.len() as f64,
+            b.iter().sum::<f64>() / b.len() as f64,
+        );
+        println!(
+            "{name}: mean difference {:.1} % (bake) vs {:.1} % (mirrored bake)",
+            100.0 * mg,
+            100.0 * mb
+        );
+        // The metals' difference holds the split sum's own error near a low sun (tens of
+        // percent at high roughness); the mirror adds to it. The dielectric's is the bake's.
+        if name == "dielectric" {
+            assert!(mb > 10.0 * mg && mb > 0.1, "{name}: {mg} vs {mb}");
+        } else {
+            assert!(mb > mg + 0.1, "{name}: {mg} vs {mb}");
+        }
+    }
+}

@@ -4,10 +4,13 @@
 //! - [`read`]: a bake directory's files back into cubes, the LUT and SH9 ([`Products`]);
 //! - [`shade`]: the split-sum shading of a sphere point (LUT, trilinear chain lookup,
 //!   irradiance or SH9), in linear radiance;
+//! - [`reference`]: the same spheres by brute force from the source environment (the full
+//!   BRDF, not the split sum);
 //! - [`sheet`]: the layout (lat-long strips of every level, the sphere grid, labels), tone
 //!   mapping and PNG encoding.
 
 pub mod read;
+pub mod reference;
 pub mod shade;
 pub mod sheet;
 

@@ -22,6 +22,10 @@ pub struct Products {
     pub lut: Option<Lut>,
     /// What the bake is, for the sheet's title.
     pub title: String,
+    /// The source environment for the brute-force rows (`None`: the sheet has none).
+    pub reference: Option<super::reference::Source>,
+    /// Why there is no reference, when there is none.
+    pub no_reference: Option<String>,
 }
 
 impl Products {
@@ -38,7 +42,16 @@ impl Products {
             sh9: b.sh9.as_ref().map(|s| s.irradiance),
             lut: b.lut.clone(),
             title: title.to_string(),
+            reference: None,
+            no_reference: Some("no source environment given".into()),
         }
+    }
+
+    /// These products with `env` (as the bake saw it) as the brute-force rows' source.
+    pub fn with_reference(mut self, env: &crate::Environment) -> Self {
+        self.reference = Some(super::reference::Source::new(env));
+        self.no_reference = None;
+        self
     }
 
     /// Reads the default-profile KTX2 files and bake.json of `dir`.
@@ -152,7 +165,39 @@ impl Products {
                     .into(),
             )
         })?;
+        // The source, as the bake saw it: loaded again and turned, exposed and without its
+        // sun as bake.json's options say.
+        let (reference, no_reference) = match m["input"]["path"].as_str() {
+            Some(p) => match crate::input::load(Path::new(p), crate::NonFinitePolicy::Replace) {
+                Ok(l) => {
+                    let o = &m["options"];
+                    let opts = crate::bake::Options {
+                        rotate_deg: o["rotate_deg"].as_f64().unwrap_or(0.0),
+                        exposure_ev: o["exposure_ev"].as_f64().unwrap_or(0.0),
+                        sun: serde_json::from_value(o["sun"].clone()).unwrap_or_default(),
+                        sun_direction: serde_json::from_value(o["sun_direction"].clone())
+                            .unwrap_or(None),
+                        align_sun_to: serde_json::from_value(o["align_sun_to"].clone())
+                            .unwrap_or(None),
+                        ..crate::bake::Options::default()
+                    };
+                    match crate::bake::prepare(&l.env, &opts) {
+                        Ok(prep) => (
+                            Some(super::reference::Source::new(
+                                prep.env.as_ref().unwrap_or(&l.env),
+                            )),
+                            None,
+                        ),
+                        Err(e) => (None, Some(e.to_string())),
+                    }
+                }
+                Err(e) => (None, Some(format!("the source cannot be read again: {e}"))),
+            },
+            None => (None, Some("bake.json names no input".into())),
+        };
         Ok(Products {
+            reference,
+            no_reference,
             skybox,
             specular: cube_chain("specular")?.map(|c| (c, roughness("specular"))),
             sheen: cube_chain("sheen")?.map(|c| (c, roughness("sheen"))),

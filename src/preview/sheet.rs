@@ -4,6 +4,11 @@
 //! the bake has sheen), tone mapped and encoded as PNG. Labels use the public-domain 8x8
 //! glyphs of `font8x8`; no system font is read. The bytes depend only on the products.
 //!
+//! With the source environment, three more pairs of rows: the dielectric, gold and white metal
+//! by brute force ([`super::reference`]), and the split sum's difference from them in false
+//! colour (per pixel, luminance) with the relative error of each sphere's mean printed under it: the bake's error and the split
+//! sum's own approximation together.
+//!
 //! Tone mapping (written on the sheet): linear radiance times `0.18 / mean luminance` of the
 //! skybox, then Reinhard `x / (1 + x)` per channel, then the sRGB transfer function.
 
@@ -45,6 +50,9 @@ pub struct Sheet {
     pub grid_origin: (usize, usize),
     /// The exposure applied before the tone curve.
     pub exposure: f32,
+    /// Per reference material: the relative error of the split-sum sphere's mean luminance
+    /// against the brute-force one's, for each roughness column.
+    pub differences: Vec<(String, Vec<f64>)>,
 }
 
 struct Canvas {
@@ -103,6 +111,27 @@ pub fn tone(c: Vec3, exposure: f32) -> [u8; 3] {
         x / (1.0 + x)
     };
     [srgb(t(c.x)), srgb(t(c.y)), srgb(t(c.z))]
+}
+
+/// False colour of a relative difference: dark blue 0, blue 2.5 %, red 5 %, yellow 10 %,
+/// white from 20 %.
+pub fn false_colour(e: f64) -> [u8; 3] {
+    const STOPS: [(f64, [f64; 3]); 5] = [
+        (0.0, [0.0, 0.0, 48.0]),
+        (0.025, [0.0, 80.0, 255.0]),
+        (0.05, [255.0, 0.0, 0.0]),
+        (0.1, [255.0, 255.0, 0.0]),
+        (0.2, [255.0, 255.0, 255.0]),
+    ];
+    let e = e.max(0.0);
+    for w in STOPS.windows(2) {
+        let ((a, ca), (b, cb)) = (w[0], w[1]);
+        if e <= b {
+            let t = (e - a) / (b - a);
+            return std::array::from_fn(|i| (ca[i] + (cb[i] - ca[i]) * t).round() as u8);
+        }
+    }
+    [255, 255, 255]
 }
 
 /// The sphere grid's materials, by row name.
@@ -181,13 +210,23 @@ pub fn render(p: &Products) -> Sheet {
         }
     }
     let rows = materials(p);
+    // The brute-force rows: the materials an engine shades without sheen, from the cube.
+    let refs: Vec<(&'static str, Material)> = if p.reference.is_some() {
+        rows.iter()
+            .filter(|(n, _, from)| *from == Diffuse::Cube && !n.starts_with("cloth"))
+            .map(|(n, m, _)| (*n, *m))
+            .collect()
+    } else {
+        Vec::new()
+    };
     let grid_w = LABEL_W + COLUMNS * CELL;
     let per_row = ((grid_w - MARGIN) / (STRIP.0 + MARGIN)).max(1);
     let strip_rows = strips.len().div_ceil(per_row);
     let width = 2 * MARGIN + grid_w;
     let strips_top = MARGIN + 2 * LINE;
     let grid_top = strips_top + strip_rows * (STRIP.1 + LINE + MARGIN) + LINE;
-    let height = grid_top + rows.len() * CELL + 3 * LINE + MARGIN;
+    let ref_top = grid_top + rows.len() * CELL + LINE;
+    let height = ref_top + refs.len() * (2 * CELL + LINE) + 4 * LINE + MARGIN;
     let mut cv = Canvas {
         w: width,
         h: height,
@@ -243,6 +282,92 @@ pub fn render(p: &Products) -> Sheet {
             );
         }
     }
+    // Reference rows, each followed by its difference row with the numbers under it.
+    let mut differences = Vec::new();
+    if let Some(src) = &p.reference {
+        cv.text(
+            LABEL_W + MARGIN,
+            ref_top - LINE,
+            "brute force from the source (full BRDF), and |split sum - brute force| / brute force",
+        );
+        // Material-independent parts, once per sphere pixel (and roughness): the Lambert
+        // term and the two Fresnel halves of the specular integral.
+        let terms: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * SPHERE * SPHERE)
+            .into_par_iter()
+            .map(|j| {
+                let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+                let r = col as f32 / (COLUMNS - 1) as f32;
+                sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map(|n| {
+                    let (s1, s2) = src.specular_terms(n, Vec3::Z, r);
+                    (s1, s2)
+                })
+            })
+            .collect();
+        let lambert: Vec<Vec3> = (0..SPHERE * SPHERE)
+            .into_par_iter()
+            .map(|k| {
+                sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map_or(Vec3::ZERO, |n| src.diffuse(n))
+            })
+            .collect();
+        for (ri, (name, m)) in refs.iter().enumerate() {
+            let top = ref_top + ri * (2 * CELL + LINE);
+            cv.text(MARGIN, top + CELL / 2 - 4, &format!("ref. {name}"));
+            cv.text(MARGIN, top + CELL + CELL / 2 - 4, &format!("diff. {name}"));
+            let px: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * SPHERE * SPHERE)
+                .into_par_iter()
+                .map(|j| {
+                    let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+                    let r = col as f32 / (COLUMNS - 1) as f32;
+                    let base = Vec3::from_array(m.base);
+                    let f0 = Vec3::splat(0.04).lerp(base, m.metallic);
+                    sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map(|n| {
+                        let (s1, s2) = terms[j].expect("same disc");
+                        let reference = f0 * s1
+                            + (Vec3::ONE - f0) * s2
+                            + base * (1.0 - m.metallic) * lambert[k];
+                        (reference, shader.shade(n, Vec3::Z, m, r, Diffuse::Cube))
+                    })
+                })
+                .collect();
+            let lum = |c: Vec3| 0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64;
+            let mut errs = Vec::new();
+            for col in 0..COLUMNS {
+                let cell = &px[col * SPHERE * SPHERE..(col + 1) * SPHERE * SPHERE];
+                let (mut got, mut sum) = (0.0, 0.0);
+                for (k, v) in cell.iter().enumerate() {
+                    let (x, y) = (
+                        MARGIN + LABEL_W + col * CELL + pad + k % SPHERE,
+                        top + pad + k / SPHERE,
+                    );
+                    if let Some((reference, split)) = v {
+                        cv.put(x, y, tone(*reference, exposure));
+                        let (a, b) = (lum(*reference), lum(*split));
+                        let rel = (b - a).abs() / a.max(1e-12);
+                        cv.put(x, y + CELL, false_colour(rel));
+                        got += b;
+                        sum += a;
+                    }
+                }
+                // The relative error of the sphere's mean luminance: what the sphere reflects
+                // in all, robust to a sun's reflection landing a pixel apart.
+                let e = (got - sum).abs() / sum.max(1e-12);
+                cv.text(
+                    MARGIN + LABEL_W + col * CELL + 4,
+                    top + 2 * CELL + 1,
+                    &format!("{:.1}%", 100.0 * e),
+                );
+                errs.push(e);
+            }
+            differences.push((name.to_string(), errs));
+        }
+    } else if let Some(why) = &p.no_reference {
+        cv.text(MARGIN, ref_top, &format!("no brute-force rows: {why}"));
+    }
+    cv.text(
+        MARGIN,
+        height - MARGIN - 3 * LINE,
+        "diff. colours per pixel: blue 2.5 %, red 5 %, yellow 10 %, white >= 20 %; numbers: sphere mean",
+    );
     cv.text(
         MARGIN,
         height - MARGIN - 2 * LINE,
@@ -263,6 +388,7 @@ pub fn render(p: &Products) -> Sheet {
         rows: row_tops,
         grid_origin: (MARGIN + LABEL_W, grid_top),
         exposure,
+        differences,
     }
 }
 
