@@ -158,9 +158,12 @@ enum Command {
     Preview {
         /// The bake directory (default profile, KTX2).
         dir: PathBuf,
-        /// The PNG to write.
-        #[arg(short, long, default_value = "sheet.png")]
-        out: PathBuf,
+        /// The PNG to write (default: sheet.png, unless --html alone is given).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Also (or only) write a self-contained WebGL2 viewer page of the bake.
+        #[arg(long)]
+        html: Option<PathBuf>,
     },
     /// Print what a glTF scene (.gltf or .glb) needs baked, and why.
     Plan {
@@ -420,14 +423,28 @@ fn run(cmd: Command) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Preview { dir, out } => {
+        Command::Preview { dir, out, html } => {
             let t = std::time::Instant::now();
-            let (w, h) = write_preview(&dir, &out)?;
-            println!(
-                "wrote {} ({w}x{h}) in {:.2} s",
-                out.display(),
-                t.elapsed().as_secs_f64()
-            );
+            if let Some(page) = &html {
+                let products = iblbake::preview::Products::read(&dir).map_err(|e| e.to_string())?;
+                let text = iblbake::preview::viewer::html(&products)
+                    .map_err(|e| format!("{}: {e}", dir.display()))?;
+                write_file(page, text.as_bytes())?;
+                println!("wrote {} ({} KB)", page.display(), text.len() / 1024);
+            }
+            let out = match (out, &html) {
+                (Some(o), _) => Some(o),
+                (None, None) => Some(PathBuf::from("sheet.png")),
+                (None, Some(_)) => None,
+            };
+            if let Some(out) = out {
+                let (w, h) = write_preview(&dir, &out)?;
+                println!(
+                    "wrote {} ({w}x{h}) in {:.2} s",
+                    out.display(),
+                    t.elapsed().as_secs_f64()
+                );
+            }
             Ok(())
         }
         Command::Plan {
@@ -546,6 +563,12 @@ fn write_preview(dir: &Path, out: &Path) -> Result<(usize, usize), String> {
     let products = iblbake::preview::Products::read(dir).map_err(|e| e.to_string())?;
     let sheet = iblbake::preview::render(&products);
     let png = sheet.png().map_err(|e| e.to_string())?;
+    write_file(out, &png)?;
+    Ok((sheet.width, sheet.height))
+}
+
+/// Writes `bytes` to `out` atomically (staged beside it, then renamed).
+fn write_file(out: &Path, bytes: &[u8]) -> Result<(), String> {
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
     let name = out
         .file_name()
@@ -553,12 +576,11 @@ fn write_preview(dir: &Path, out: &Path) -> Result<(usize, usize), String> {
         .ok_or_else(|| format!("{}: not a file name", out.display()))?;
     let mut st =
         output::Staging::new(parent.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
-    st.add(name, &png).map_err(|e| e.to_string())?;
+    st.add(name, bytes).map_err(|e| e.to_string())?;
     st.commit().map_err(|e| e.to_string())?;
-    Ok((sheet.width, sheet.height))
+    Ok(())
 }
 
-/// Runs a batch; `Ok(false)` when some job failed.
 /// Reads `path` and plans its bake.
 fn scene_plan(
     path: &Path,
@@ -612,6 +634,7 @@ fn batch_merge(path: &Path, dirs: &[PathBuf], json: bool) -> Result<bool, String
     Ok(merged.failed == 0)
 }
 
+/// Runs a batch; `Ok(false)` when some job failed.
 fn batch(
     path: &Path,
     shard: Option<&str>,

@@ -6,6 +6,7 @@
 //!   irradiance or SH9), in linear radiance;
 //! - [`reference`]: the same spheres by brute force from the source environment (the full
 //!   BRDF, not the split sum);
+//! - [`viewer`]: the same sphere grid as one self-contained WebGL2 page;
 //! - [`sheet`]: the layout (lat-long strips of every level, the sphere grid, labels), tone
 //!   mapping and PNG encoding.
 
@@ -13,6 +14,7 @@ pub mod read;
 pub mod reference;
 pub mod shade;
 pub mod sheet;
+pub mod viewer;
 
 pub use read::Products;
 pub use sheet::{render, Sheet};

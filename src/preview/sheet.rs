@@ -186,6 +186,30 @@ pub fn sphere_normal(x: usize, y: usize, d: usize) -> Option<Vec3> {
     (r2 < 1.0).then(|| Vec3::new(u, v, (1.0 - r2).sqrt()))
 }
 
+/// One row of the sphere grid, split-sum shaded and tone mapped: `COLUMNS` spheres of
+/// `SPHERE x SPHERE` pixels (column-major by sphere, row-major inside), background outside.
+pub fn sphere_row(shader: &Shader, m: &Material, from: Diffuse, exposure: f32) -> Vec<[u8; 3]> {
+    (0..COLUMNS * SPHERE * SPHERE)
+        .into_par_iter()
+        .map(|j| {
+            let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+            let r = col as f32 / (COLUMNS - 1) as f32;
+            match sphere_normal(k % SPHERE, k / SPHERE, SPHERE) {
+                Some(n) => tone(shader.shade(n, Vec3::Z, m, r, from), exposure),
+                None => BACKGROUND,
+            }
+        })
+        .collect()
+}
+
+/// The exposure the sheet and the viewer apply: `0.18 /` the skybox's mean luminance.
+pub fn exposure_of(p: &Products) -> f32 {
+    let mean = p.skybox.first().map_or(1.0, |c| {
+        crate::bright::luminance(c.mean().map(|v| v as f32))
+    });
+    (0.18 / mean.max(1e-12)) as f32
+}
+
 /// Renders the contact sheet of `p`.
 pub fn render(p: &Products) -> Sheet {
     let shader = Shader::new(p);
@@ -262,17 +286,7 @@ pub fn render(p: &Products) -> Sheet {
         let top = grid_top + ri * CELL;
         row_tops.push((name.to_string(), top));
         cv.text(MARGIN, top + CELL / 2 - 4, name);
-        let cells: Vec<[u8; 3]> = (0..COLUMNS * SPHERE * SPHERE)
-            .into_par_iter()
-            .map(|j| {
-                let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
-                let r = col as f32 / (COLUMNS - 1) as f32;
-                match sphere_normal(k % SPHERE, k / SPHERE, SPHERE) {
-                    Some(n) => tone(shader.shade(n, Vec3::Z, m, r, *from), exposure),
-                    None => BACKGROUND,
-                }
-            })
-            .collect();
+        let cells = sphere_row(&shader, m, *from, exposure);
         for (j, c) in cells.into_iter().enumerate() {
             let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
             cv.put(

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 mod accuracy;
 mod bench;
+mod browser;
 mod engines;
 mod formats;
 mod golden;
@@ -34,8 +35,9 @@ fn main() {
         Some("formats") => formats::run(&args[1..]),
         Some("peers") => peers::run(&args[1..]),
         Some("slurm") => slurm::run(&args[1..]),
+        Some("browser") => browser::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | oiio | engines | formats | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | browser | oiio | engines | formats | golden>"
                 .to_string(),
         ),
     };

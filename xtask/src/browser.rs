@@ -1,0 +1,165 @@
+//! `cargo xtask browser` (part of `cargo xtask test`; one line says it was skipped where
+//! Chromium cannot be installed): the viewer page in a real browser. Installs Debian's
+//! `chromium` when it is missing, writes `iblbake preview --html` of a default sunrise bake,
+//! loads it headless with software WebGL2 (SwiftShader), checks the page reports `ok` (its
+//! errors and shader logs land in `#status`), takes a screenshot and compares every sphere of
+//! the grid with the CPU render of the contact sheet, pixel for pixel.
+
+use crate::root;
+use iblbake::preview::{self, sheet};
+use std::path::Path;
+use std::process::Command;
+
+/// Largest mean difference per sphere, in 8-bit sRGB levels (half-float textures in both;
+/// the GPU's bilinear weights and transcendental functions round differently).
+const MEAN_LEVELS: f64 = 2.0;
+/// Largest share of a sphere's pixels more than 8 levels apart.
+const FAR_SHARE: f64 = 0.02;
+
+fn chromium() -> Option<String> {
+    for c in ["chromium", "chromium-browser"] {
+        if Command::new(c)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+        {
+            return Some(c.to_string());
+        }
+    }
+    None
+}
+
+fn install() -> Result<String, String> {
+    if let Some(c) = chromium() {
+        return Ok(c);
+    }
+    let o = Command::new("apt-get")
+        .args(["install", "-y", "--no-install-recommends", "chromium"])
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .output()
+        .map_err(|e| format!("apt-get: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "apt-get install chromium failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ));
+    }
+    chromium().ok_or_else(|| "chromium is still not on PATH".into())
+}
+
+fn headless(exe: &str, page: &Path, extra: &[&str]) -> Result<Vec<u8>, String> {
+    let o = Command::new(exe)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--window-size=800,700",
+            "--hide-scrollbars",
+            "--virtual-time-budget=20000",
+        ])
+        .args(extra)
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .map_err(|e| format!("{exe}: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "{exe} failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        ));
+    }
+    Ok(o.stdout)
+}
+
+pub fn run(args: &[String]) -> Result<(), String> {
+    if !args.is_empty() {
+        return Err("usage: cargo xtask browser".into());
+    }
+    let exe = match install() {
+        Ok(e) => e,
+        Err(why) => {
+            println!("browser: skipped (Chromium cannot be installed here: {why})");
+            return Ok(());
+        }
+    };
+    let work = root().join("target/browser-check");
+    let _ = std::fs::remove_dir_all(&work);
+    let bake = work.join("sunrise");
+    iblbake::Bake::new(root().join("fixtures/sunrise.exr"))
+        .out_dir(&bake)
+        .force(true)
+        .run()
+        .map_err(|e| e.to_string())?;
+    let products = preview::Products::read(&bake).map_err(|e| e.to_string())?;
+    let page = work.join("view.html");
+    std::fs::write(&page, preview::viewer::html(&products)?).map_err(|e| e.to_string())?;
+    let dom = String::from_utf8_lossy(&headless(&exe, &page, &["--dump-dom"])?).into_owned();
+    let status = dom
+        .split("<div id=\"status\">")
+        .nth(1)
+        .and_then(|s| s.split('<').next())
+        .unwrap_or("(no #status)")
+        .to_string();
+    if status != "ok" {
+        return Err(format!(
+            "the viewer page did not load cleanly: #status = {status}"
+        ));
+    }
+    let shot = work.join("view.png");
+    headless(&exe, &page, &[&format!("--screenshot={}", shot.display())])?;
+    let img = image::open(&shot)
+        .map_err(|e| format!("{}: {e}", shot.display()))?
+        .to_rgb8();
+    let shader = preview::shade::Shader::new(&products);
+    let exposure = sheet::exposure_of(&products);
+    let rows: Vec<_> = sheet::materials(&products)
+        .into_iter()
+        .filter(|(n, _, _)| !n.starts_with("cloth"))
+        .collect();
+    let pad = (sheet::CELL - sheet::SPHERE) / 2;
+    let (mut worst_mean, mut worst_far, mut spheres) = (0.0f64, 0.0f64, 0);
+    for (ri, (name, m, from)) in rows.iter().enumerate() {
+        let cpu = sheet::sphere_row(&shader, m, *from, exposure);
+        for col in 0..sheet::COLUMNS {
+            let (mut sum, mut far, mut count) = (0.0, 0usize, 0usize);
+            for k in 0..sheet::SPHERE * sheet::SPHERE {
+                let (x, y) = (k % sheet::SPHERE, k / sheet::SPHERE);
+                if sheet::sphere_normal(x, y, sheet::SPHERE).is_none() {
+                    continue;
+                }
+                let want = cpu[col * sheet::SPHERE * sheet::SPHERE + k];
+                let got = img.get_pixel(
+                    (col * sheet::CELL + pad + x) as u32,
+                    (ri * sheet::CELL + pad + y) as u32,
+                );
+                let d = (0..3)
+                    .map(|c| (got[c] as i32 - want[c] as i32).abs())
+                    .max()
+                    .unwrap_or(0);
+                sum += d as f64;
+                far += usize::from(d > 8);
+                count += 1;
+            }
+            let (mean, share) = (sum / count as f64, far as f64 / count as f64);
+            worst_mean = worst_mean.max(mean);
+            worst_far = worst_far.max(share);
+            spheres += 1;
+            if mean > MEAN_LEVELS || share > FAR_SHARE {
+                return Err(format!(
+                    "{name}, r {:.1}: the browser's sphere is {mean:.2} levels from the CPU render on average, {:.1} % of its pixels more than 8 apart",
+                    col as f64 / (sheet::COLUMNS - 1) as f64,
+                    100.0 * share
+                ));
+            }
+        }
+    }
+    println!(
+        "browser: {exe} (SwiftShader WebGL2) loaded the viewer with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.0} %)",
+        100.0 * worst_far,
+        100.0 * FAR_SHARE
+    );
+    Ok(())
+}
