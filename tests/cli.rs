@@ -126,6 +126,27 @@ fn missing_input_fails_with_one_line_naming_the_file() {
     assert!(err.contains("no/such/env.exr"), "{err}");
 }
 
+/// Compiles the C program `source` in `dir` (headers from `include`), runs it, returns stdout.
+fn compile_and_run(dir: &std::path::Path, source: &str, include: &std::path::Path) -> String {
+    let main = dir.join("main.c");
+    std::fs::write(&main, source).unwrap();
+    let exe = dir.join("main");
+    let cc = Command::new("cc")
+        .arg(&main)
+        .arg("-I")
+        .arg(include)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap()
+}
+
 #[test]
 fn lut_emit_c_compiles_and_holds_the_baked_values() {
     let dir = tempfile::tempdir().unwrap();
@@ -142,25 +163,11 @@ fn lut_emit_c_compiles_and_holds_the_baked_values() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&header).unwrap();
     assert!(text.contains("n.v = (i + 0.5) / W") && text.contains("smith-ggx-correlated"));
-    let main = dir.path().join("main.c");
-    std::fs::write(
-        &main,
+    let out = compile_and_run(
+        dir.path(),
         "#include <stdio.h>\n#include \"brdf_lut.h\"\nint main(void) { printf(\"%d %d %.6f %.6f\\n\", BRDF_LUT_WIDTH, BRDF_LUT_HEIGHT, brdf_lut[3][5][0], brdf_lut[3][5][1]); return 0; }\n",
-    )
-    .unwrap();
-    let exe = dir.path().join("lut");
-    let cc = Command::new("cc")
-        .arg(&main)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("a C compiler");
-    assert!(
-        cc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&cc.stderr)
+        dir.path(),
     );
-    let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
     let want =
         iblbake::products::lut::bake_quadrature(8, 8, iblbake::GeometryTerm::SmithGgxCorrelated);
     let t = want.data[3 * 8 + 5];
@@ -319,27 +326,11 @@ fn extract_sun_takes_a_1e6_sun_out_of_the_half_floats_and_writes_a_header_that_c
     assert!(std::fs::read_to_string(out.join("sh9.rs"))
         .unwrap()
         .contains("pub const SUN_IRRADIANCE"));
-    let main = dir.path().join("main.c");
-    std::fs::write(
-        &main,
+    let printed = compile_and_run(
+        dir.path(),
         "#include <stdio.h>\n#include \"sun.h\"\nint main(void) { printf(\"%.6e %d\\n\", sun_irradiance[0], SUN_REMOVED); return 0; }\n",
-    )
-    .unwrap();
-    let exe = dir.path().join("sun");
-    let cc = Command::new("cc")
-        .arg(&main)
-        .arg("-I")
-        .arg(&out)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("a C compiler");
-    assert!(
-        cc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&cc.stderr)
+        &out,
     );
-    let printed = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
     let parts: Vec<&str> = printed.split_whitespace().collect();
     let got: f64 = parts[0].parse().unwrap();
     assert!((got - e[0]).abs() <= 1e-6 * e[0], "{printed} vs {}", e[0]);

@@ -45,14 +45,7 @@ fn reference_cube(env: &Environment, n: usize) -> Cube {
             for b in 0..G {
                 let sc = 2.0 * (x as f64 + (b as f64 + 0.5) / G as f64) / n as f64 - 1.0;
                 let tc = 2.0 * (y as f64 + (a as f64 + 0.5) / G as f64) / n as f64 - 1.0;
-                let d = common::normalize(match f {
-                    0 => [1.0, -tc, -sc],
-                    1 => [-1.0, -tc, sc],
-                    2 => [sc, 1.0, tc],
-                    3 => [sc, -1.0, -tc],
-                    4 => [sc, -tc, 1.0],
-                    _ => [-sc, -tc, -1.0],
-                });
+                let d = common::cube_point(f, sc, tc);
                 let w = 1.0 / (1.0 + sc * sc + tc * tc).powf(1.5);
                 let u = 0.5 + d[2].atan2(d[0]) / (2.0 * PI);
                 let v = d[1].clamp(-1.0, 1.0).acos() / PI;

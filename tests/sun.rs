@@ -429,11 +429,10 @@ fn a_quarter_turn_bakes_the_same_cube_with_its_texels_permuted_and_a_full_turn_c
     );
 }
 
-#[test]
-fn a_turned_sun_is_found_turned() {
-    let env = common::load_fixture("sunrise.exr");
-    let a = bake::prepare(
-        &env,
+/// The sun of `env` as `--keep-sun` describes it.
+fn described(env: &Environment) -> sun::Sun {
+    bake::prepare(
+        env,
         &Options {
             sun: SunMode::Keep,
             ..Options::default()
@@ -441,7 +440,13 @@ fn a_turned_sun_is_found_turned() {
     )
     .unwrap()
     .sun
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn a_turned_sun_is_found_turned() {
+    let env = common::load_fixture("sunrise.exr");
+    let a = described(&env);
     let b = bake::prepare(
         &env,
         &Options {
@@ -576,16 +581,7 @@ fn a_scene_with_a_directional_light_plans_the_suns_extraction_and_its_alignment(
     let env = common::load_fixture("sunrise.exr");
     p.sun.with_environment("sunrise.exr", &env);
     let e = p.sun.environment.clone().unwrap();
-    let sun = bake::prepare(
-        &env,
-        &Options {
-            sun: SunMode::Keep,
-            ..Options::default()
-        },
-    )
-    .unwrap()
-    .sun
-    .unwrap();
+    let sun = described(&env);
     let light = [0.5, 3f64.sqrt() / 2.0, 0.0];
     assert!((e.angle_deg.unwrap() - angle(sun.direction, light).to_degrees()).abs() < 0.05);
     // The light is at azimuth 0: the turn is the sun's azimuth, and what is left is the

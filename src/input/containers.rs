@@ -35,7 +35,7 @@ pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
         Precision::Half | Precision::Float32 => channels,
         _ => 4,
     };
-    let cube = cube_of(n, ch, &levels[0])?;
+    let cube = cube_of(n, ch, levels.first().ok_or("the KTX2 holds no level")?)?;
     Ok((
         cube,
         format!(

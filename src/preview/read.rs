@@ -100,6 +100,16 @@ impl Products {
             };
             let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
             let n0 = r.header().pixel_width as usize;
+            let complete = levels.iter().enumerate().all(|(k, v)| {
+                let n = (n0 >> k).max(1);
+                v.len() >= 6 * n * n * ch
+            });
+            if r.header().face_count != 6 || ch < 3 || levels.is_empty() || !complete {
+                return Err(bad(
+                    &path,
+                    "not a cube of RGB texels as iblbake writes them".into(),
+                ));
+            }
             Ok(Some(
                 levels
                     .iter()
@@ -138,7 +148,10 @@ impl Products {
                 );
                 let (_, ch, levels) =
                     crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
-                let v = &levels[0];
+                let v = match levels.first() {
+                    Some(v) if ch >= 2 && v.len() >= w * h * ch => v,
+                    _ => return Err(bad(&path, "not a BRDF LUT as iblbake writes it".into())),
+                };
                 Some(Lut {
                     width: w,
                     height: h,

@@ -29,6 +29,11 @@ pub fn ll_dir(theta: f64, phi: f64) -> V3 {
 pub fn cube_dir(face: usize, n: usize, col: usize, row: usize) -> V3 {
     let sc = 2.0 * (col as f64 + 0.5) / n as f64 - 1.0;
     let tc = 2.0 * (row as f64 + 0.5) / n as f64 - 1.0;
+    cube_point(face, sc, tc)
+}
+
+/// Unit direction of face coordinates `(sc, tc)` in `[-1, 1]`, per the CONVENTIONS table.
+pub fn cube_point(face: usize, sc: f64, tc: f64) -> V3 {
     normalize(match face {
         0 => [1.0, -tc, -sc],
         1 => [-1.0, -tc, sc],
