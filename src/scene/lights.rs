@@ -98,9 +98,9 @@ pub fn read(path: &Path, doc: &Value) -> Result<Vec<Light>> {
     if defs.is_empty() || nodes.is_empty() {
         return Ok(Vec::new());
     }
-    let children = |n: &Value| -> Vec<usize> {
-        n.get("children")
-            .and_then(Value::as_array)
+    // A list of node indices (`children`, a scene's `nodes`).
+    let indices = |v: Option<&Value>| -> Vec<usize> {
+        v.and_then(Value::as_array)
             .map(|c| {
                 c.iter()
                     .filter_map(|x| x.as_u64())
@@ -109,6 +109,7 @@ pub fn read(path: &Path, doc: &Value) -> Result<Vec<Light>> {
             })
             .unwrap_or_default()
     };
+    let children = |n: &Value| indices(n.get("children"));
     let scenes = doc.get("scenes").and_then(Value::as_array);
     let roots: Vec<usize> = match scenes {
         Some(list) if !list.is_empty() => {
@@ -119,16 +120,7 @@ pub fn read(path: &Path, doc: &Value) -> Result<Vec<Light>> {
                     format!("\"scene\" is {s}, but there are {} scenes", list.len()),
                 )
             })?;
-            scene
-                .get("nodes")
-                .and_then(Value::as_array)
-                .map(|c| {
-                    c.iter()
-                        .filter_map(|x| x.as_u64())
-                        .map(|x| x as usize)
-                        .collect()
-                })
-                .unwrap_or_default()
+            indices(scene.get("nodes"))
         }
         _ => {
             let mut child = vec![false; nodes.len()];
