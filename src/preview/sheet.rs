@@ -35,6 +35,7 @@ pub const MARGIN: usize = 8;
 pub const LINE: usize = 12;
 
 /// A rendered sheet: RGB8 pixels and where each part was drawn.
+#[derive(Clone)]
 pub struct Sheet {
     /// Width in pixels.
     pub width: usize,
@@ -53,6 +54,9 @@ pub struct Sheet {
     /// Per reference material: the relative error of the split-sum sphere's mean luminance
     /// against the brute-force one's, for each roughness column.
     pub differences: Vec<(String, Vec<f64>)>,
+    /// Top of the brute-force rows, and the height of one reference-and-difference pair
+    /// (`None` without a source).
+    pub reference_rows: Option<(usize, usize)>,
 }
 
 struct Canvas {
@@ -402,11 +406,55 @@ pub fn render(p: &Products) -> Sheet {
         rows: row_tops,
         grid_origin: (MARGIN + LABEL_W, grid_top),
         exposure,
+        reference_rows: p
+            .reference
+            .is_some()
+            .then_some((ref_top - LINE, 2 * CELL + LINE)),
         differences,
     }
 }
 
 impl Sheet {
+    /// The sheet cut to its title line and the first `pairs` reference-and-difference row
+    /// pairs (the whole sheet when it has no brute-force rows).
+    pub fn reference_excerpt(&self, pairs: usize) -> Sheet {
+        let Some((top, pair)) = self.reference_rows else {
+            return self.clone();
+        };
+        let title = MARGIN + LINE + 4;
+        let end = (top + LINE + pairs * pair).min(self.height);
+        let row = |y: usize| &self.rgb[3 * y * self.width..3 * (y + 1) * self.width];
+        let rgb: Vec<u8> = (0..title).chain(top..end).flat_map(row).copied().collect();
+        Sheet {
+            width: self.width,
+            height: rgb.len() / (3 * self.width),
+            rgb,
+            labels: Vec::new(),
+            rows: Vec::new(),
+            grid_origin: (0, 0),
+            exposure: self.exposure,
+            differences: self.differences.iter().take(pairs).cloned().collect(),
+            reference_rows: None,
+        }
+    }
+
+    /// Sheets of one width stacked top to bottom.
+    pub fn stack(sheets: &[Sheet]) -> Sheet {
+        let width = sheets.first().map_or(0, |s| s.width);
+        let rgb: Vec<u8> = sheets.iter().flat_map(|s| s.rgb.iter().copied()).collect();
+        Sheet {
+            width,
+            height: sheets.iter().map(|s| s.height).sum(),
+            rgb,
+            labels: Vec::new(),
+            rows: Vec::new(),
+            grid_origin: (0, 0),
+            exposure: sheets.first().map_or(1.0, |s| s.exposure),
+            differences: sheets.iter().flat_map(|s| s.differences.clone()).collect(),
+            reference_rows: None,
+        }
+    }
+
     /// The sheet as PNG bytes.
     pub fn png(&self) -> crate::error::Result<Vec<u8>> {
         let mut out = Vec::new();

@@ -13,6 +13,7 @@ mod formats;
 mod golden;
 mod oiio;
 mod peers;
+mod sheets;
 mod slurm;
 mod test;
 
@@ -36,8 +37,9 @@ fn main() {
         Some("peers") => peers::run(&args[1..]),
         Some("slurm") => slurm::run(&args[1..]),
         Some("browser") => browser::run(&args[1..]),
+        Some("sheets") => sheets::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | browser | oiio | engines | formats | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden>"
                 .to_string(),
         ),
     };
