@@ -201,22 +201,88 @@ fn preview_reads_a_bake_directory_and_the_cli_writes_the_png() {
         std::fs::read(&png).unwrap(),
         "preview of the same bake, the same bytes"
     );
-    // A profile bake is refused in one line.
-    let bevy = tempfile::tempdir().unwrap();
-    iblbake::Bake::new(&fixture)
-        .profile(iblbake::Profile::Bevy)
-        .options(
-            Options {
-                size: 16,
-                ..Options::default()
+}
+
+/// The median over texels of the relative luminance difference of two cubes (robust to the
+/// few sun texels a packed format rounds far more coarsely in absolute terms).
+fn cube_median(a: &iblbake::cube::Cube, b: &iblbake::cube::Cube) -> f64 {
+    let lum = |t: &[f32; 3]| 0.2126 * t[0] as f64 + 0.7152 * t[1] as f64 + 0.0722 * t[2] as f64;
+    let mut e: Vec<f64> = a
+        .data
+        .iter()
+        .zip(&b.data)
+        .map(|(x, y)| (lum(x) - lum(y)).abs() / lum(y).max(1e-6))
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e[e.len() / 2]
+}
+
+#[test]
+fn bevy_and_filament_bakes_are_read_back_into_the_world_frame_their_engines_see() {
+    let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sunrise.exr");
+    let bake_to = |profile: iblbake::Profile, dir: &std::path::Path| {
+        iblbake::Bake::new(&fixture)
+            .options(Options::default().with_profile(profile))
+            .out_dir(dir)
+            .run()
+            .unwrap();
+        Products::read(dir).unwrap()
+    };
+    let (d0, d1, d2) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    // `sunrise` names Filament's files after the directory, as cmgen does.
+    let fdir = d2.path().join("sunrise");
+    let default = bake_to(iblbake::Profile::Default, d0.path());
+    for (name, p) in [
+        ("bevy", bake_to(iblbake::Profile::Bevy, d1.path())),
+        ("filament", bake_to(iblbake::Profile::Filament, &fdir)),
+    ] {
+        // The skybox turned back equals the default bake's, up to the packed format's
+        // rounding; read as stored (the engine's raw file orientation) it does not.
+        let turned = cube_median(&p.skybox[0], &default.skybox[0]);
+        let profile = p.profile;
+        let raw = cube_median(
+            &p.skybox[0].reoriented(|s| profile.world_dir(s)),
+            &default.skybox[0],
+        );
+        println!(
+            "{name}: skybox median {:.3} % from the default bake, {:.1} % as stored",
+            100.0 * turned,
+            100.0 * raw
+        );
+        // RGB9E5 and B10G11R11 round to 9 and 6 mantissa bits: well under 2 % a texel.
+        assert!(
+            turned < 0.02 && raw > 5.0 * turned,
+            "{name}: {turned} vs {raw}"
+        );
+        // The split-sum spheres agree with the default bake's within the formats' rounding
+        // where both chains hold a level at r (bevy's chain is the default's; Filament's holds
+        // r = 0, 0.13, 0.29, 0.5, 1, and between levels it blends differently by design).
+        let (a, b) = (Shader::new(&p), Shader::new(&default));
+        let at: &[f32] = if name == "bevy" {
+            &[0.2, 0.4, 0.8]
+        } else {
+            &[0.0, 1.0]
+        };
+        for m in preview::sheet::materials(&default)
+            .iter()
+            .filter(|m| m.2 == Diffuse::Cube)
+        {
+            for &r in at {
+                for n in normals() {
+                    let (x, y) = (
+                        a.shade(n, Vec3::Z, &m.1, r, m.2),
+                        b.shade(n, Vec3::Z, &m.1, r, m.2),
+                    );
+                    let e = (x - y).abs().max_element() / y.max_element();
+                    assert!(e < 0.03, "{name} {} r {r} n {n}: {x} vs {y}", m.0);
+                }
             }
-            .with_profile(iblbake::Profile::Bevy),
-        )
-        .out_dir(bevy.path())
-        .run()
-        .unwrap();
-    let e = Products::read(bevy.path()).err().unwrap().to_string();
-    assert!(e.contains("bevy") && !e.contains('\n'), "{e}");
+        }
+    }
 }
 
 #[test]

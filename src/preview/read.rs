@@ -22,6 +22,9 @@ pub struct Products {
     pub lut: Option<Lut>,
     /// What the bake is, for the sheet's title.
     pub title: String,
+    /// The engine profile the files were written for (cubes are held in the world frame
+    /// whatever it is; it decides how roughness maps to a level).
+    pub profile: crate::Profile,
     /// The source environment for the brute-force rows (`None`: the sheet has none).
     pub reference: Option<super::reference::Source>,
     /// Why there is no reference, when there is none.
@@ -42,6 +45,7 @@ impl Products {
             sh9: b.sh9.as_ref().map(|s| s.irradiance),
             lut: b.lut.clone(),
             title: title.to_string(),
+            profile: crate::Profile::Default,
             reference: None,
             no_reference: Some("no source environment given".into()),
         }
@@ -54,7 +58,8 @@ impl Products {
         self
     }
 
-    /// Reads the default-profile KTX2 files and bake.json of `dir`.
+    /// Reads the KTX2/KTX1 files bake.json lists in `dir`, for any profile (each turned back to
+    /// the world frame, which is what that engine's lookups see).
     pub fn read(dir: &Path) -> Result<Self> {
         let bad = |path: &Path, reason: String| Error::Decode {
             path: path.to_path_buf(),
@@ -67,48 +72,85 @@ impl Products {
         })?;
         let m: serde_json::Value = serde_json::from_slice(&text)
             .map_err(|e| bad(&mpath, format!("not a bake.json: {e}")))?;
-        let profile = m["options"]["profile"].as_str().unwrap_or("default");
-        if profile != "default" {
+        let profile: crate::Profile =
+            serde_json::from_value(m["options"]["profile"].clone()).unwrap_or_default();
+        // The products' files as bake.json lists them (KTX2 or, for Filament, KTX1).
+        let file_of = |product: &str| -> Option<(std::path::PathBuf, String)> {
+            m["products"][product]["files"]
+                .as_array()?
+                .iter()
+                .find_map(|f| {
+                    let c = f["container"].as_str()?;
+                    (c == "ktx2" || c == "ktx1").then(|| {
+                        (
+                            dir.join(f["path"].as_str().unwrap_or_default()),
+                            c.to_string(),
+                        )
+                    })
+                })
+        };
+        if file_of("skybox").is_none() && file_of("specular").is_none() {
             return Err(bad(
                 &mpath,
-                format!("the bake is for the {profile} profile; preview reads default-profile bakes (bake again without --profile)"),
+                "the bake wrote no KTX files; preview reads them (--format ktx2 or both)".into(),
             ));
         }
-        if !m["options"]["format"]
-            .as_str()
-            .is_some_and(|f| f == "ktx2" || f == "both")
-        {
-            return Err(bad(
-                &mpath,
-                "the bake wrote no KTX2 files; preview reads them (--format ktx2 or both)".into(),
-            ));
-        }
-        let cube_chain = |name: &str| -> Result<Option<Vec<Cube>>> {
-            let path = dir.join(format!("{name}.ktx2"));
-            if !path.exists() {
-                return Ok(None);
+        // The texels a lookup with s returns are L(world(s)) under the profile: turned back
+        // to the world frame (world is a signed permutation; its inverse is its transpose).
+        let to_world = |c: Cube| -> Cube {
+            if profile == crate::Profile::Default {
+                return c;
             }
+            let (x, y, z) = (
+                profile.world_dir(glam::Vec3::X),
+                profile.world_dir(glam::Vec3::Y),
+                profile.world_dir(glam::Vec3::Z),
+            );
+            c.reoriented(|d| glam::Vec3::new(x.dot(d), y.dot(d), z.dot(d)))
+        };
+        let cube_chain = |name: &str| -> Result<Option<Vec<Cube>>> {
+            let Some((path, container)) = file_of(name) else {
+                return Ok(None);
+            };
             let bytes = std::fs::read(&path).map_err(|source| Error::Read {
                 path: path.clone(),
                 source,
             })?;
-            let (precision, channels, levels) =
-                crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
-            let ch = match precision {
-                crate::Precision::Half | crate::Precision::Float32 => channels,
-                _ => 4,
+            let not_cube = || {
+                bad(
+                    &path,
+                    "not a cube of RGB texels as iblbake writes them".into(),
+                )
             };
-            let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
-            let n0 = r.header().pixel_width as usize;
+            let (n0, ch, levels) = if container == "ktx1" {
+                let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(&path, e))?;
+                if k.faces != 6 {
+                    return Err(not_cube());
+                }
+                let levels = (0..k.levels.len())
+                    .map(|l| k.level_rgb(l))
+                    .collect::<std::result::Result<Vec<_>, _>>()
+                    .map_err(|e| bad(&path, e))?;
+                (k.width as usize, 3, levels)
+            } else {
+                let (precision, channels, levels) =
+                    crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
+                let ch = match precision {
+                    crate::Precision::Half | crate::Precision::Float32 => channels,
+                    _ => 4,
+                };
+                let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
+                if r.header().face_count != 6 {
+                    return Err(not_cube());
+                }
+                (r.header().pixel_width as usize, ch, levels)
+            };
             let complete = levels.iter().enumerate().all(|(k, v)| {
                 let n = (n0 >> k).max(1);
                 v.len() >= 6 * n * n * ch
             });
-            if r.header().face_count != 6 || ch < 3 || levels.is_empty() || !complete {
-                return Err(bad(
-                    &path,
-                    "not a cube of RGB texels as iblbake writes them".into(),
-                ));
+            if ch < 3 || levels.is_empty() || !complete {
+                return Err(not_cube());
             }
             Ok(Some(
                 levels
@@ -116,10 +158,10 @@ impl Products {
                     .enumerate()
                     .map(|(k, v)| {
                         let n = (n0 >> k).max(1);
-                        Cube::from_fn(n, |f, x, y| {
+                        to_world(Cube::from_fn(n, |f, x, y| {
                             let i = ((f * n + y) * n + x) * ch;
                             [v[i], v[i + 1], v[i + 2]]
-                        })
+                        }))
                     })
                     .collect(),
             ))
@@ -209,6 +251,7 @@ impl Products {
             None => (None, Some("bake.json names no input".into())),
         };
         Ok(Products {
+            profile,
             reference,
             no_reference,
             skybox,

@@ -36,6 +36,7 @@ pub enum Diffuse {
 /// The products prepared for lookups.
 pub struct Shader<'a> {
     p: &'a Products,
+    filament: bool,
     specular: Option<(SeamlessChain, &'a [f32])>,
     sheen: Option<(SeamlessChain, &'a [f32])>,
     irradiance: Option<SeamlessChain>,
@@ -84,6 +85,7 @@ impl<'a> Shader<'a> {
     pub fn new(p: &'a Products) -> Self {
         Shader {
             p,
+            filament: p.profile == crate::Profile::Filament,
             specular: p
                 .specular
                 .as_ref()
@@ -96,6 +98,16 @@ impl<'a> Shader<'a> {
                 .irradiance
                 .as_ref()
                 .map(|c| SeamlessChain::new(std::slice::from_ref(c))),
+        }
+    }
+
+    /// The chain level an engine reads at roughness `r`: Filament's `(n - 1) r (2 - r)`, else
+    /// the fractional level whose roughness is `r`.
+    fn lod(&self, levels: &[f32], r: f32) -> f32 {
+        if self.filament {
+            (levels.len().max(1) - 1) as f32 * r * (2.0 - r)
+        } else {
+            level_of(levels, r)
         }
     }
 
@@ -136,7 +148,7 @@ impl<'a> Shader<'a> {
         let c_diff = base * (1.0 - m.metallic);
         let ([a, b], e_sheen) = self.lut(nv, r);
         let prefiltered = match &self.specular {
-            Some((chain, levels)) => chain.sample(refl, level_of(levels, r)),
+            Some((chain, levels)) => chain.sample(refl, self.lod(levels, r)),
             None => Vec3::ZERO,
         };
         let mut out = prefiltered * (f0 * a + Vec3::splat(b)) + c_diff * self.irradiance(n, from);

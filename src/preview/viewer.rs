@@ -4,8 +4,10 @@
 //! orbit (drag), change exposure, pick a material and roughness for a large sphere, and toggle
 //! SH9 against the irradiance cube. The page writes `ok` or its errors into `#status`.
 //!
-//! Default-profile bakes: cube faces are uploaded as stored (CONVENTIONS.md's texel
-//! orientation is the GL cube-map convention), roughness per level from bake.json.
+//! Any profile: the cubes are uploaded in the world frame ([`Products::read`] turns a
+//! profile's files back, which is what that engine's lookups see; CONVENTIONS.md's texel
+//! orientation is the GL cube-map convention), and the level read at roughness `r` is the
+//! engine's (Filament's `(n - 1) r (2 - r)`, else the level whose roughness is `r`).
 
 use super::read::Products;
 use super::sheet::{materials, CELL, COLUMNS, SPHERE};
@@ -63,7 +65,7 @@ pub fn html(p: &Products) -> Result<String, String> {
     let mut data = String::new();
     let _ = write!(
         data,
-        "{{\"exposure\":{exposure},\"columns\":{COLUMNS},\"cell\":{CELL},\"sphere\":{SPHERE},\"roughness\":{:?},\"specular\":{},\"irradiance\":{},\"lut\":{{\"w\":{},\"h\":{},\"data\":\"{}\"}},\"sh\":{:?},\"rows\":[{}],\"hasSh\":{}}}",
+        "{{\"exposure\":{exposure},\"columns\":{COLUMNS},\"cell\":{CELL},\"sphere\":{SPHERE},\"roughness\":{:?},\"specular\":{},\"irradiance\":{},\"lut\":{{\"w\":{},\"h\":{},\"data\":\"{}\"}},\"sh\":{:?},\"rows\":[{}],\"hasSh\":{},\"filament\":{}}}",
         roughness,
         cube_json(spec),
         cube_json(std::slice::from_ref(irr)),
@@ -72,7 +74,8 @@ pub fn html(p: &Products) -> Result<String, String> {
         b64_half(lut.data.iter().flat_map(|t| [t[0], t[1]])),
         sh.iter().flatten().map(|v| *v as f32).collect::<Vec<_>>(),
         rows.join(","),
-        p.sh9.is_some()
+        p.sh9.is_some(),
+        p.profile == crate::Profile::Filament
     );
     Ok(PAGE
         .replace("@TITLE@", &p.title.replace('<', "&lt;"))
