@@ -87,9 +87,11 @@ impl Source {
 
     /// Bilinear lookup of `img` at direction `d` (u wraps, v clamps).
     fn lookup(&self, img: &[[f32; 3]], d: Vec3) -> Vec3 {
-        let (u, v) = equirect::dir_to_uv(d.as_dvec3());
-        let x = u as f32 * self.width as f32 - 0.5;
-        let y = (v as f32 * self.height as f32 - 0.5).clamp(0.0, (self.height - 1) as f32);
+        // CONVENTIONS.md's mapping in f32 (the lookup is the brute force's inner loop).
+        let u = 0.5 + d.z.atan2(d.x) / (2.0 * PI);
+        let v = d.y.clamp(-1.0, 1.0).acos() / PI;
+        let x = u * self.width as f32 - 0.5;
+        let y = (v * self.height as f32 - 0.5).clamp(0.0, (self.height - 1) as f32);
         let (x0, y0) = (x.floor(), y.floor());
         let (tx, ty) = (x - x0, y - y0);
         let col = |c: f32| (c as i64).rem_euclid(self.width as i64) as usize;
@@ -122,14 +124,15 @@ impl Source {
             &self.full
         };
         let (mut s1, mut s2) = (Vec3::ZERO, Vec3::ZERO);
+        let azimuths: [(f32, f32); AZIMUTHS] =
+            std::array::from_fn(|j| (2.0 * PI * (j as f32 + 0.5) / AZIMUTHS as f32).sin_cos());
         for i in 0..RINGS {
             // Midpoints of the CDF of D(h) cos(theta_h): cos^2 = (1 - u) / (1 + (a2 - 1) u).
             let u = (i as f32 + 0.5) / RINGS as f32;
             let c2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
             let (ch, sh) = (c2.sqrt(), (1.0 - c2).max(0.0).sqrt());
-            for j in 0..AZIMUTHS {
-                let phi = 2.0 * PI * (j as f32 + 0.5) / AZIMUTHS as f32;
-                let h = (t * (sh * phi.cos()) + b * (sh * phi.sin()) + n * ch).normalize();
+            for &(sp, cp) in &azimuths {
+                let h = (t * (sh * cp) + b * (sh * sp) + n * ch).normalize();
                 let vh = v.dot(h);
                 let l = 2.0 * vh * h - v;
                 let nl = n.dot(l);
