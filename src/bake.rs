@@ -614,10 +614,7 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
     // A named direction is in the turned frame when the user turned it (--rotate), in the
     // input's when the turn aligns the sun: then it turns with the environment.
     let direction = match (opts.align_sun_to, direction) {
-        (Some(_), Some(d)) => {
-            let (s, c) = rotate_deg.to_radians().sin_cos();
-            Some(glam::DVec3::new(d.x * c + d.z * s, d.y, -d.x * s + d.z * c))
-        }
+        (Some(_), Some(d)) => Some(crate::input::rotate::yaw_dir(d, rotate_deg)),
         (_, d) => d,
     };
     match sun::extract(base, opts.sun, direction) {

@@ -501,15 +501,7 @@ fn run(cmd: Command) -> Result<(), String> {
                     .map_err(|e| e.to_string())?
                     .0
             };
-            let dir = out.parent().filter(|p| !p.as_os_str().is_empty());
-            let name = out
-                .file_name()
-                .and_then(|n| n.to_str())
-                .ok_or_else(|| format!("{}: not a file name", out.display()))?;
-            let mut st =
-                output::Staging::new(dir.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
-            st.add(name, &bytes).map_err(|e| e.to_string())?;
-            st.commit().map_err(|e| e.to_string())?;
+            write_file(&out, &bytes)?;
             let method = samples.map_or("quadrature".to_string(), |n| format!("{n} samples"));
             println!(
                 "wrote {} ({size}x{size}, {method}, {})",

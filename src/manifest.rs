@@ -131,6 +131,18 @@ impl Default for Conventions {
     }
 }
 
+/// The SH9 irradiance coefficients a written bake.json holds (`products.sh9.irradiance`).
+pub fn sh9_irradiance(m: &serde_json::Value) -> Option<[[f64; 3]; 9]> {
+    let rows = m["products"]["sh9"]["irradiance"].as_array()?;
+    let mut out = [[0.0f64; 3]; 9];
+    for (o, r) in out.iter_mut().zip(rows) {
+        for (c, v) in o.iter_mut().zip(r.as_array().into_iter().flatten()) {
+            *c = v.as_f64().unwrap_or(0.0);
+        }
+    }
+    Some(out)
+}
+
 /// The sun's description and the code files that carry it.
 #[derive(Clone, Debug, Serialize)]
 pub struct SunInfo {

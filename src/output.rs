@@ -390,15 +390,7 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
 
 fn cached_outputs(files: Vec<PathBuf>, m: &serde_json::Value) -> Outputs {
     let p = &m["products"];
-    let sh9 = p["sh9"]["irradiance"].as_array().map(|rows| {
-        let mut out = [[0.0f32; 3]; 9];
-        for (o, r) in out.iter_mut().zip(rows) {
-            for (c, v) in o.iter_mut().zip(r.as_array().into_iter().flatten()) {
-                *c = v.as_f64().unwrap_or(0.0) as f32;
-            }
-        }
-        out
-    });
+    let sh9 = sh9_irradiance(m).map(|c| c.map(|row| row.map(|v| v as f32)));
     let specular_levels = p["specular"]["levels"]
         .as_array()
         .map(|ls| {

@@ -7,9 +7,9 @@
 use crate::cube::Cube;
 use crate::encode::{self, Precision};
 
-/// The cube from `decoded` floats of `channels` channels (RGBA for packed formats), 6 faces
+/// The cube from decoded floats of `channels` channels (RGBA for packed formats), 6 faces
 /// of `n x n`.
-fn cube_of(n: usize, channels: usize, floats: &[f32]) -> Result<Cube, String> {
+pub fn cube_of(n: usize, channels: usize, floats: &[f32]) -> Result<Cube, String> {
     if floats.len() < 6 * n * n * channels || channels < 3 {
         return Err("holds fewer texels than six RGB faces".into());
     }
@@ -19,8 +19,8 @@ fn cube_of(n: usize, channels: usize, floats: &[f32]) -> Result<Cube, String> {
     }))
 }
 
-/// Level 0 of a KTX2 cube.
-pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
+/// The `max_levels` finest levels of a KTX2 cube (any format iblbake writes, zstd too).
+pub fn ktx2_cube_levels(bytes: &[u8], max_levels: usize) -> Result<Vec<Cube>, String> {
     let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
     let h = r.header();
     if h.face_count != 6 || h.pixel_width != h.pixel_height.max(1) || h.layer_count > 1 {
@@ -29,18 +29,35 @@ pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
             h.face_count, h.pixel_width, h.pixel_height, h.layer_count
         ));
     }
-    let (precision, channels, levels) = encode::ktx2::decode_levels(bytes, 1)?;
-    let n = h.pixel_width as usize;
+    let (precision, channels, levels) = encode::ktx2::decode_levels(bytes, max_levels)?;
     let ch = match precision {
         Precision::Half | Precision::Float32 => channels,
         _ => 4,
     };
-    let cube = cube_of(n, ch, levels.first().ok_or("the KTX2 holds no level")?)?;
+    if levels.is_empty() {
+        return Err("the KTX2 holds no level".into());
+    }
+    let n0 = h.pixel_width as usize;
+    levels
+        .iter()
+        .enumerate()
+        .map(|(k, v)| cube_of((n0 >> k).max(1), ch, v))
+        .collect()
+}
+
+/// Level 0 of a KTX2 cube.
+pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
+    let cube = ktx2_cube_levels(bytes, 1)?.remove(0);
+    let n = cube.size;
+    let format = ktx2::Reader::new(bytes)
+        .map_err(|e| format!("bad KTX2: {e:?}"))?
+        .header()
+        .format;
     Ok((
         cube,
         format!(
             "KTX2 cube, level 0 of {}, {n}-px faces",
-            encode::ktx2::format_name(h.format)
+            encode::ktx2::format_name(format)
         ),
     ))
 }

@@ -9,6 +9,7 @@
 //! the pipeline reads by an area-weighted resample ([`cube_to_latlong`]).
 
 use super::Environment;
+use crate::bright::luminance;
 use crate::cube::{self, Cube, Rgb};
 use crate::equirect;
 use rayon::prelude::*;
@@ -73,10 +74,6 @@ pub fn cross_cells(vertical: bool) -> [(usize, usize, bool); 6] {
     }
 }
 
-fn lum(p: Rgb) -> f64 {
-    crate::bright::luminance(p)
-}
-
 /// The cube a cross holds (faces `n` wide).
 fn from_cross(img: &Image, n: usize, vertical: bool) -> Cube {
     let cells = cross_cells(vertical);
@@ -102,7 +99,7 @@ fn cross_means(img: &Image, n: usize, vertical: bool) -> (f64, f64) {
             let mut s = 0.0;
             for y in 0..n {
                 for x in 0..n {
-                    s += lum(img.pixels[(cy * n + y) * img.width + cx * n + x]);
+                    s += luminance(img.pixels[(cy * n + y) * img.width + cx * n + x]);
                 }
             }
             if used {
@@ -261,14 +258,14 @@ fn for_subcells(
 pub fn cube_to_latlong(c: &Cube) -> Environment {
     let n = c.size;
     let (w, h) = (4 * n, 2 * n);
-    let mean = crate::bright::luminance(c.mean().map(|v| v as f32));
+    let mean = luminance(c.mean().map(|v| v as f32));
     // Sub-cells per side for every pixel: fine where the texels it reads differ.
     let m: Vec<usize> = (0..w * h)
         .into_par_iter()
         .map(|i| {
             let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
             for_subcells(n, w, h, i % w, i / w, SUBCELLS, |t, _| {
-                let l = lum(c.data[t]);
+                let l = luminance(c.data[t]);
                 lo = lo.min(l);
                 hi = hi.max(l);
             });

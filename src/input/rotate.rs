@@ -46,6 +46,13 @@ pub fn yaw(env: &Environment, degrees: f64) -> Option<Environment> {
     })
 }
 
+/// Where a yaw by `degrees` about +Y (right-hand rule) takes direction `d`: the rotation
+/// [`yaw`] applies to the whole environment.
+pub fn yaw_dir(d: glam::DVec3, degrees: f64) -> glam::DVec3 {
+    let (s, c) = degrees.to_radians().sin_cos();
+    glam::DVec3::new(d.x * c + d.z * s, d.y, -d.x * s + d.z * c)
+}
+
 /// `a` over `1 - t` of the output pixel, `b` over `t`.
 fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
     std::array::from_fn(|i| ((1.0 - t) * a[i] as f64 + t * b[i] as f64) as f32)

@@ -116,55 +116,22 @@ impl Products {
                 path: path.clone(),
                 source,
             })?;
-            let not_cube = || {
-                bad(
-                    &path,
-                    "not a cube of RGB texels as iblbake writes them".into(),
-                )
-            };
-            let (n0, ch, levels) = if container == "ktx1" {
+            let levels = if container == "ktx1" {
                 let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(&path, e))?;
-                if k.faces != 6 {
-                    return Err(not_cube());
+                if k.faces != 6 || k.levels.is_empty() {
+                    return Err(bad(&path, "is not a cube as iblbake writes one".into()));
                 }
-                let levels = (0..k.levels.len())
-                    .map(|l| k.level_rgb(l))
-                    .collect::<std::result::Result<Vec<_>, _>>()
-                    .map_err(|e| bad(&path, e))?;
-                (k.width as usize, 3, levels)
-            } else {
-                let (precision, channels, levels) =
-                    crate::encode::ktx2::decode(&bytes).map_err(|e| bad(&path, e))?;
-                let ch = match precision {
-                    crate::Precision::Half | crate::Precision::Float32 => channels,
-                    _ => 4,
-                };
-                let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
-                if r.header().face_count != 6 {
-                    return Err(not_cube());
-                }
-                (r.header().pixel_width as usize, ch, levels)
-            };
-            let complete = levels.iter().enumerate().all(|(k, v)| {
-                let n = (n0 >> k).max(1);
-                v.len() >= 6 * n * n * ch
-            });
-            if ch < 3 || levels.is_empty() || !complete {
-                return Err(not_cube());
-            }
-            Ok(Some(
-                levels
-                    .iter()
-                    .enumerate()
-                    .map(|(k, v)| {
-                        let n = (n0 >> k).max(1);
-                        to_world(Cube::from_fn(n, |f, x, y| {
-                            let i = ((f * n + y) * n + x) * ch;
-                            [v[i], v[i + 1], v[i + 2]]
-                        }))
+                (0..k.levels.len())
+                    .map(|l| {
+                        let n = (k.width as usize >> l).max(1);
+                        crate::input::containers::cube_of(n, 3, &k.level_rgb(l)?)
                     })
-                    .collect(),
-            ))
+                    .collect::<std::result::Result<Vec<_>, _>>()
+            } else {
+                crate::input::containers::ktx2_cube_levels(&bytes, usize::MAX)
+            }
+            .map_err(|e| bad(&path, e))?;
+            Ok(Some(levels.into_iter().map(to_world).collect()))
         };
         let roughness = |p: &str| -> Vec<f32> {
             m["products"][p]["levels"]
@@ -204,15 +171,7 @@ impl Products {
                 None
             }
         };
-        let sh9 = m["products"]["sh9"]["irradiance"].as_array().map(|rows| {
-            let mut out = [[0.0f64; 3]; 9];
-            for (o, r) in out.iter_mut().zip(rows) {
-                for (c, v) in o.iter_mut().zip(r.as_array().into_iter().flatten()) {
-                    *c = v.as_f64().unwrap_or(0.0);
-                }
-            }
-            out
-        });
+        let sh9 = crate::manifest::sh9_irradiance(&m);
         let skybox = cube_chain("skybox")?.ok_or_else(|| {
             bad(
                 &dir.join("skybox.ktx2"),

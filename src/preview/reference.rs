@@ -59,14 +59,14 @@ impl Source {
             }
             *p = acc.map(|v| (v / wsum) as f32);
         }
-        let mean = {
-            let mut s = 0.0;
-            for (i, p) in img.iter().enumerate() {
-                s += luminance(*p) * equirect::pixel_solid_angle(w, h, i / w);
-            }
-            s / (4.0 * std::f64::consts::PI)
+        let coarse = Environment {
+            width: w,
+            height: h,
+            pixels: img,
         };
-        let full = img.clone();
+        let mean = luminance(coarse.mean().map(|v| v as f32));
+        let full = coarse.pixels;
+        let mut img = full.clone();
         let mut points = Vec::new();
         for (i, p) in img.iter_mut().enumerate() {
             if luminance(*p) > 30.0 * mean {

@@ -204,8 +204,7 @@ impl SunPlan {
             Ok(found) => {
                 let s = found.region.centre;
                 let yaw = crate::sun::aligning_yaw(s, l);
-                let (sn, c) = yaw.to_radians().sin_cos();
-                let turned = glam::DVec3::new(s.x * c + s.z * sn, s.y, -s.x * sn + s.z * c);
+                let turned = crate::input::rotate::yaw_dir(s, yaw);
                 SunAlignment {
                     path: path.into(),
                     sun_direction: Some(s.to_array()),

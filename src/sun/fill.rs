@@ -110,17 +110,20 @@ impl Filled {
     pub fn describe(&self, env: &Environment, found: &Found, direction: Option<DVec3>) -> Sun {
         let (w, h) = (env.width, env.height);
         let omega = |i: usize| equirect::pixel_solid_angle(w, h, i / w);
-        let s_of: std::collections::HashMap<usize, [f64; 3]> =
-            self.removed.iter().copied().collect();
-        let lum = |i: usize| {
-            let s = s_of[&i];
-            0.2126 * s[0] + 0.7152 * s[1] + 0.0722 * s[2]
-        };
-        let pixels: Vec<usize> = self.removed.iter().map(|(i, _)| *i).collect();
-        let (centre, lum_energy) = weighted_centre(w, h, &pixels, |i| lum(i) * omega(i));
+        // Each removed pixel weighted by the luminance energy it gave up.
+        let weighted: Vec<(usize, f64)> = self
+            .removed
+            .iter()
+            .map(|&(i, s)| {
+                (
+                    i,
+                    (0.2126 * s[0] + 0.7152 * s[1] + 0.0722 * s[2]) * omega(i),
+                )
+            })
+            .collect();
+        let (centre, lum_energy) = weighted_centre(w, h, &weighted);
         let d = direction.map_or(centre, |d| d.normalize());
-        let radius = equivalent_radius(w, h, &pixels, d, |i| lum(i) * omega(i))
-            .max(super::light::MIN_RADIUS);
+        let radius = equivalent_radius(w, h, &weighted, d).max(super::light::MIN_RADIUS);
         let (mut energy, mut irradiance) = ([0.0f64; 3], [0.0f64; 3]);
         for &(i, s) in &self.removed {
             let cos = d.dot(equirect::pixel_dir(w, h, i % w, i / w)).max(0.0);
@@ -139,7 +142,7 @@ impl Filled {
             solid_angle_sr: 2.0 * PI * (1.0 - radius.cos()),
             irradiance,
             mean_radiance: irradiance.map(|e| e / disc),
-            pixels: pixels.len(),
+            pixels: self.removed.len(),
             removed: false,
             energy,
             energy_share: lum_energy / found.total_energy.max(f64::MIN_POSITIVE),

@@ -163,9 +163,17 @@ pub fn regions(env: &Environment, threshold: f64) -> Vec<Region> {
 /// A region's energy, centre and equivalent radius from its pixels.
 fn region(env: &Environment, pixels: Vec<usize>) -> Region {
     let (w, h) = (env.width, env.height);
-    let weight = |i: usize| luminance(env.pixels[i]) * equirect::pixel_solid_angle(w, h, i / w);
-    let (centre, energy) = weighted_centre(w, h, &pixels, weight);
-    let radius = equivalent_radius(w, h, &pixels, centre, weight);
+    let weighted: Vec<(usize, f64)> = pixels
+        .iter()
+        .map(|&i| {
+            (
+                i,
+                luminance(env.pixels[i]) * equirect::pixel_solid_angle(w, h, i / w),
+            )
+        })
+        .collect();
+    let (centre, energy) = weighted_centre(w, h, &weighted);
+    let radius = equivalent_radius(w, h, &weighted, centre);
     Region {
         pixels,
         energy,
@@ -174,16 +182,11 @@ fn region(env: &Environment, pixels: Vec<usize>) -> Region {
     }
 }
 
-/// The `weight`-weighted mean direction of `pixels` (normalised) and the weights' sum.
-pub fn weighted_centre(
-    w: usize,
-    h: usize,
-    pixels: &[usize],
-    weight: impl Fn(usize) -> f64,
-) -> (DVec3, f64) {
+/// The weighted mean direction of `pixels` (`(index, weight)`, normalised) and the weights'
+/// sum.
+pub fn weighted_centre(w: usize, h: usize, pixels: &[(usize, f64)]) -> (DVec3, f64) {
     let (mut sum, mut total) = (DVec3::ZERO, 0.0);
-    for &i in pixels {
-        let e = weight(i);
+    for &(i, e) in pixels {
         sum += e * equirect::pixel_dir(w, h, i % w, i / w);
         total += e;
     }
@@ -191,19 +194,12 @@ pub fn weighted_centre(
 }
 
 /// Radius of the uniform disc whose mean angular distance from `centre` equals the
-/// `weight`-weighted one of `pixels` (a disc of radius `rho` has `2 rho / 3`; each pixel's
+/// weighted one of `pixels` (`(index, weight)`; a disc of radius `rho` has `2 rho / 3`; each pixel's
 /// distance is taken with its own extent, `sqrt(psi^2 + o / 6)` for a square of solid angle
 /// `o`). The mean distance is what sets a disc's irradiance where the horizon cuts it.
-pub fn equivalent_radius(
-    w: usize,
-    h: usize,
-    pixels: &[usize],
-    centre: DVec3,
-    weight: impl Fn(usize) -> f64,
-) -> f64 {
+pub fn equivalent_radius(w: usize, h: usize, pixels: &[(usize, f64)], centre: DVec3) -> f64 {
     let (mut m1, mut total) = (0.0, 0.0);
-    for &i in pixels {
-        let e = weight(i);
+    for &(i, e) in pixels {
         let d = equirect::pixel_dir(w, h, i % w, i / w);
         let psi = centre.dot(d).clamp(-1.0, 1.0).acos();
         let own = equirect::pixel_solid_angle(w, h, i / w) / 6.0;
