@@ -114,23 +114,51 @@ pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64
 pub struct Quadrature {
     full: Vec<(f64, f64)>,
     band: Vec<(f64, f64)>,
-    /// The all-azimuth part's nodes as `(cos φ, weight)`.
-    azimuth_full: Vec<(f64, f64)>,
-    azimuth_band: Vec<(f64, f64)>,
+    /// The all-azimuth part's azimuth nodes in chunks of [`LANES`]: `cos φ` and weight
+    /// (padding: weight 0).
+    azimuth_full: Vec<([f32; LANES], [f32; LANES])>,
+    /// The band's azimuth nodes as the fraction `g(t) = 1 - (1 - t)^3` of `φ*` and the
+    /// weight `w_t g'(t) / π`, in chunks.
+    azimuth_band: Vec<([f32; LANES], [f32; LANES])>,
+    /// Azimuth nodes a polar node has (before padding).
+    azimuths: usize,
 }
 
-/// `cos x` for `x` in `[0, π]`, as `sin(π/2 - x)` by its Taylor series to the 13th power
-/// (error below 1e-11): the band's azimuths change with every texel, and this keeps libm's
-/// range reduction out of the LUT's inner loop.
-#[inline]
-fn cos_0_pi(x: f64) -> f64 {
-    let y = std::f64::consts::FRAC_PI_2 - x;
-    let y2 = y * y;
-    let mut p = 1.0 / 6_227_020_800.0;
-    for k in [39_916_800.0, 362_880.0, 5040.0, 120.0, 6.0, 1.0] {
-        p = 1.0 / k - y2 * p;
-    }
-    y * p
+/// Azimuth nodes evaluated together.
+const LANES: usize = 8;
+
+/// `f(node)` for each of `nodes` in chunks of [`LANES`], padded with `(0, 0)`.
+fn chunked(
+    nodes: &[(f64, f64)],
+    f: impl Fn((f64, f64)) -> (f64, f64),
+) -> Vec<([f32; LANES], [f32; LANES])> {
+    nodes
+        .chunks(LANES)
+        .map(|c| {
+            let (mut a, mut b) = ([0f32; LANES], [0f32; LANES]);
+            for (j, &n) in c.iter().enumerate() {
+                let (x, w) = f(n);
+                (a[j], b[j]) = (x as f32, w as f32);
+            }
+            (a, b)
+        })
+        .collect()
+}
+
+/// `cos x` for `x` in `[0, π]`, lane by lane, as `sin(π/2 - x)` by its Taylor series to the
+/// 13th power (error below 1e-7): the band's azimuths change with every texel, and this
+/// keeps libm out of the LUT's inner loop.
+#[inline(always)]
+fn cos_0_pi(x: [f32; LANES]) -> [f32; LANES] {
+    x.map(|x| {
+        let y = std::f32::consts::FRAC_PI_2 - x;
+        let y2 = y * y;
+        let mut p = 1.0 / 6_227_020_800.0;
+        for k in [39_916_800.0, 362_880.0, 5040.0, 120.0, 6.0, 1.0] {
+            p = 1.0 / k - y2 * p;
+        }
+        y * p
+    })
 }
 
 impl Quadrature {
@@ -142,22 +170,42 @@ impl Quadrature {
         Quadrature {
             full: polar.clone(),
             band: polar,
-            azimuth_full: azimuth
-                .iter()
-                .map(|&(p, w)| ((p * std::f64::consts::PI).cos(), w))
-                .collect(),
-            azimuth_band: azimuth,
+            azimuth_full: chunked(&azimuth, |(p, w)| ((p * std::f64::consts::PI).cos(), w)),
+            azimuth_band: chunked(&azimuth, |(t, w)| {
+                let u = 1.0 - t;
+                (1.0 - u * u * u, w * 3.0 * u * u / std::f64::consts::PI)
+            }),
+            azimuths: azimuth.len(),
         }
     }
 
     /// Integrand evaluations per texel.
     pub fn evaluations(&self) -> usize {
-        self.full.len() * self.azimuth_full.len() + self.band.len() * self.azimuth_band.len()
+        (self.full.len() + self.band.len()) * self.azimuths
     }
 
     /// `(A, B)` at one `n.v` and perceptual roughness.
     pub fn integrate(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
-        use std::f64::consts::{FRAC_PI_4, PI};
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.integrate_avx2(nv, roughness, g) };
+        }
+        self.integrate_portable(nv, roughness, g)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn integrate_avx2(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
+        self.integrate_portable(nv, roughness, g)
+    }
+
+    /// The half-vector angles and azimuth ranges in f64; the integrand at each angle's
+    /// azimuth nodes in f32 lanes ([`Texel::lanes`]). Both builds do the same IEEE
+    /// operations in the same order (no fused multiply-add), so they give the same bits.
+    #[inline(always)]
+    fn integrate_portable(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
+        use std::f64::consts::FRAC_PI_4;
         let nv = nv.clamp(1e-6, 1.0);
         let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
         let a2 = alpha * alpha;
@@ -171,33 +219,13 @@ impl Quadrature {
             xi_of(FRAC_PI_4 - 0.5 * theta_v),
             xi_of(FRAC_PI_4 + 0.5 * theta_v),
         );
-        // Smith's view term, the same for every node of this texel (as v_smith_correlated
-        // computes it; alpha is already at least ALPHA_MIN).
-        let view = (nv * nv * (1.0 - a2) + a2).sqrt();
-        // (f_s / F) n.l / pdf and its Fresnel split at half vector (θh from xi, cos φ).
-        let weight = |cos_h: f64, sin_h: f64, cos_phi: f64| -> [f64; 2] {
-            let vh = sv * sin_h * cos_phi + nv * cos_h;
-            let nl = 2.0 * vh * cos_h - nv;
-            if vh <= 0.0 || nl <= 0.0 {
-                return [0.0, 0.0];
-            }
-            let g2 = match g {
-                GeometryTerm::SmithGgxCorrelated => {
-                    let gl = nv * (nl * nl * (1.0 - a2) + a2).sqrt();
-                    4.0 * nv * nl * (0.5 / (nl * view + gl))
-                }
-                GeometryTerm::SchlickGgx => brdf::g_schlick(nv, nl, alpha),
-            };
-            let w = g2 * vh / (nv * cos_h);
-            let fc = brdf::fresnel_weight(vh);
-            [(1.0 - fc) * w, fc * w]
-        };
+        let texel = Texel::new(nv, sv, alpha, g);
         let half_angle = |xi: f64| {
             // cos^2 θh from xi: tan^2 = a2 xi / (1 - xi).
             let cos2 = (1.0 - xi) / (1.0 - xi + a2 * xi);
             (cos2.sqrt(), (1.0 - cos2).max(0.0).sqrt())
         };
-        let (mut a, mut b) = (0.0, 0.0);
+        let mut acc = Acc::default();
         // Every azimuth valid: the mean over φ in [0, π] (the integrand is even in φ).
         // Towards xi1 the reflection at φ = π reaches the horizon and G2 falls to 0 over a
         // range of n.l about alpha: nodes graded towards xi1 (xi = xi1 (1 - (1 - x)^3)).
@@ -205,10 +233,14 @@ impl Quadrature {
             let u = 1.0 - x;
             let (xi, dxi) = (xi1 * (1.0 - u * u * u), xi1 * 3.0 * u * u);
             let (ch, sh) = half_angle(xi);
-            for &(cos_p, wp) in &self.azimuth_full {
-                let [fa, fb] = weight(ch, sh, cos_p);
-                a += wx * wp * dxi * fa;
-                b += wx * wp * dxi * fb;
+            // n.l = 2 v.h n.h - n.v <= 2 n.h - n.v: no azimuth of a flatter half vector
+            // reflects above the horizon (and its scale could leave f32's range).
+            if 2.0 * ch <= nv {
+                continue;
+            }
+            let w = (wx * dxi * texel.scale(ch)) as f32;
+            for (cos_phi, wp) in &self.azimuth_full {
+                texel.lanes(&mut acc, (ch as f32, sh as f32), cos_phi, wp.map(|x| x * w));
             }
         }
         // The band: xi = xi1 + (xi2 - xi1) (3 s^2 - 2 s^3), φ in [0, φ*].
@@ -220,26 +252,115 @@ impl Quadrature {
                 let xi = xi1 + (xi2 - xi1) * (1.0 - (1.0 - step).powi(4));
                 let dxi = (xi2 - xi1) * 4.0 * (1.0 - step).powi(3) * 6.0 * s * (1.0 - s);
                 let (ch, sh) = half_angle(xi);
+                if 2.0 * ch <= nv {
+                    continue;
+                }
                 let c_star = if sv * sh > 0.0 {
                     (nv / (2.0 * ch) - nv * ch) / (sv * sh)
                 } else {
                     -1.0
                 };
                 let phi_max = c_star.clamp(-1.0, 1.0).acos();
+                let w = (ws * dxi * phi_max * texel.scale(ch)) as f32;
                 // n.l falls to 0 at φ*, and G2 with it over a range of n.l about n.v: nodes
                 // graded towards φ* (φ = φ* (1 - (1 - t)^3)) resolve that at grazing n.v.
-                for &(t, wp) in &self.azimuth_band {
-                    let u = 1.0 - t;
-                    let phi = phi_max * (1.0 - u * u * u);
-                    let dphi = phi_max * 3.0 * u * u;
-                    let [fa, fb] = weight(ch, sh, cos_0_pi(phi));
-                    let w = ws * wp * dxi * dphi / PI;
-                    a += w * fa;
-                    b += w * fb;
+                for (frac, wp) in &self.azimuth_band {
+                    let cos_phi = cos_0_pi(frac.map(|f| f * phi_max as f32));
+                    texel.lanes(&mut acc, (ch as f32, sh as f32), &cos_phi, wp.map(|x| x * w));
                 }
             }
         }
-        [a, b]
+        // Both integrals lie in [0, 1]; f32 sums can leave A ~1e-8 above 1 at n.v = 1, r = 0.
+        acc.total().map(|x| x.clamp(0.0, 1.0))
+    }
+}
+
+/// Per-lane f32 sums of `(1 - Fc)` and `Fc` parts over a texel's nodes.
+#[derive(Default)]
+struct Acc {
+    a: [f32; LANES],
+    b: [f32; LANES],
+}
+
+impl Acc {
+    /// The lanes' sums added pairwise, in f64.
+    fn total(&self) -> [f64; 2] {
+        let sum = |v: &[f32; LANES]| {
+            let v = v.map(|x| x as f64);
+            ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+        };
+        [sum(&self.a), sum(&self.b)]
+    }
+}
+
+/// What the integrand keeps for one LUT texel, in f32.
+struct Texel {
+    nv: f32,
+    sv: f32,
+    a2: f32,
+    /// Smith's view term `sqrt(n.v^2 (1 - a2) + a2)` (as `v_smith_correlated` computes it).
+    view: f32,
+    /// Schlick-GGX's `k`, or `None` for the height-correlated Smith term.
+    schlick_k: Option<f32>,
+}
+
+impl Texel {
+    fn new(nv: f64, sv: f64, alpha: f64, g: GeometryTerm) -> Self {
+        let a2 = alpha * alpha;
+        Texel {
+            nv: nv as f32,
+            sv: sv as f32,
+            a2: a2 as f32,
+            view: (nv * nv * (1.0 - a2) + a2).sqrt() as f32,
+            schlick_k: match g {
+                GeometryTerm::SmithGgxCorrelated => None,
+                GeometryTerm::SchlickGgx => Some((alpha.max(brdf::ALPHA_MIN) / 2.0) as f32),
+            },
+        }
+    }
+
+    /// The factor of `(f_s / F) n.l / pdf` that depends on the half-vector angle alone,
+    /// which [`Texel::lanes`] leaves to the nodes' weights: `2 / n.h` for the correlated Smith
+    /// term (its `G2 = 2 n.v n.l / (n.l view + gl)`, the `n.v` cancelling), `1 / (n.v n.h)`
+    /// for Schlick-GGX. In f64, as a grazing texel's `n.v n.h` is below f32's range.
+    fn scale(&self, ch: f64) -> f64 {
+        match self.schlick_k {
+            None => 2.0 / ch,
+            Some(_) => 1.0 / (self.nv as f64 * ch),
+        }
+    }
+
+    /// Adds `w (f_s / F) n.l / pdf` over the node's scale, split by Fresnel into
+    /// `(1 - Fc, Fc)`, at the half vector `(cos θh, sin θh)` and each lane's `cos φ`; lanes
+    /// with `v.h <= 0` or `n.l <= 0` add nothing.
+    #[inline(always)]
+    fn lanes(
+        &self,
+        acc: &mut Acc,
+        (ch, sh): (f32, f32),
+        cos_phi: &[f32; LANES],
+        w: [f32; LANES],
+    ) {
+        let (nv, a2) = (self.nv, self.a2);
+        let (sv_sh, nv_ch) = (self.sv * sh, nv * ch);
+        for j in 0..LANES {
+            let vh = sv_sh * cos_phi[j] + nv_ch;
+            let nl = 2.0 * vh * ch - nv;
+            // Times the node's scale (see `scale`), (f_s / F) n.l / pdf = G2 v.h / (n.v n.h).
+            let weight = match self.schlick_k {
+                None => {
+                    let gl = nv * (nl * nl * (1.0 - a2) + a2).sqrt();
+                    nl * vh / (nl * self.view + gl)
+                }
+                Some(k) => nv / (nv * (1.0 - k) + k) * (nl / (nl * (1.0 - k) + k)) * vh,
+            };
+            let m = (1.0 - vh).clamp(0.0, 1.0);
+            let m2 = m * m;
+            let fc = m2 * m2 * m;
+            let keep = if vh > 0.0 && nl > 0.0 { w[j] } else { 0.0 };
+            acc.a[j] += keep * (1.0 - fc) * weight;
+            acc.b[j] += keep * fc * weight;
+        }
     }
 }
 
@@ -275,7 +396,7 @@ pub fn bake(width: usize, height: usize, samples: u32, g: GeometryTerm) -> Lut {
 pub const QUADRATURE_NODES: (usize, usize) = (20, 8);
 
 /// How bake.json names the default LUT method.
-pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 20-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, nodes graded towards it; then the band up to π/4 + θv/2 through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary), f64";
+pub const QUADRATURE_METHOD: &str = "deterministic quadrature: 20-point Gauss-Legendre in the GGX half-vector CDF coordinate (all azimuths below θh = π/4 - θv/2, nodes graded towards it; then the band up to π/4 + θv/2 through a smoothstep and a 4th power) times 8-point Gauss-Legendre in the valid azimuth range (exact n.l > 0 boundary); nodes placed in f64, the integrand summed in f32 lanes";
 
 /// Bakes the whole LUT without the sheen channel by the deterministic [`Quadrature`].
 pub fn bake_quadrature(width: usize, height: usize, g: GeometryTerm) -> Lut {
@@ -296,4 +417,21 @@ pub fn sheen_albedo(width: usize, height: usize, samples: u32) -> Vec<f32> {
             integrate_sheen(nv, r, samples) as f32
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quadrature_builds_give_the_same_bits() {
+        let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
+        for g in [GeometryTerm::SmithGgxCorrelated, GeometryTerm::SchlickGgx] {
+            for (nv, r) in [(1e-6, 0.0), (0.013, 0.2), (0.37, 0.55), (0.9, 1.0), (1.0, 0.07)] {
+                let a = q.integrate(nv, r, g).map(f64::to_bits);
+                let b = q.integrate_portable(nv, r, g).map(f64::to_bits);
+                assert_eq!(a, b, "{g:?} n.v {nv} r {r}");
+            }
+        }
+    }
 }

@@ -574,3 +574,29 @@ fn plot(
     area.present().map_err(|e| e.to_string())?;
     Ok(())
 }
+
+/// Scratch experiment (not committed).
+pub fn exp(args: &[String]) -> Result<(), String> {
+    let scales: Vec<f64> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let mut envs = Vec::new();
+    for f in FIXTURES {
+        let path = root().join("fixtures").join(f);
+        let env = input::load(&path, Default::default()).map_err(|e| e.to_string())?.env;
+        let refs = reference_for(&env);
+        envs.push((f, env, refs));
+    }
+    for variant in ["plain"] {
+        for &scale in &scales {
+            for (f, env, refs) in &envs {
+                let mut opts = Options { products: Products::SPECULAR, ..Options::default() };
+                let _ = variant;
+                let plan = opts.specular_plan();
+                opts.samples = Some(plan.iter().map(|l| ((l.samples as f64 * scale).round() as u32).max(if l.samples > 0 { 2 } else { 0 })).collect());
+                let r = spec_run(env, refs, &opts, 3)?;
+                let cells: Vec<String> = r.levels.iter().flatten().map(|(lm, _, e)| format!("{}/{}", pct(lm.rel_rmse), pct(*e))).collect();
+                println!("{variant:14} {f:13} x{scale:<6} {:5.0} ms  {}", r.ms, cells.join("  "));
+            }
+        }
+    }
+    Ok(())
+}
