@@ -285,6 +285,28 @@ fn sampling_hash(x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Side of the square tiles of texels filtered one after another.
+const TILE: usize = 8;
+
+/// Every texel index of a level `size` wide, tile by tile ([`TILE`] x [`TILE`] within each
+/// face): neighbouring texels' lobes read mostly the same source texels, so a tile's reads
+/// stay in the nearest cache where a row's would not.
+fn tile_order(size: usize) -> Vec<usize> {
+    let mut order = Vec::with_capacity(6 * size * size);
+    for face in 0..6 {
+        for ty in (0..size).step_by(TILE) {
+            for tx in (0..size).step_by(TILE) {
+                for y in ty..(ty + TILE).min(size) {
+                    for x in tx..(tx + TILE).min(size) {
+                        order.push((face * size + y) * size + x);
+                    }
+                }
+            }
+        }
+    }
+    order
+}
+
 /// Filters one level with `samples` per texel; returns the level and its estimated
 /// relative RMSE.
 pub fn filter_level(
@@ -350,7 +372,7 @@ fn run_level(
             .filter(|&i| in_estimate_subset(i, size))
             .collect()
     } else {
-        (0..6 * size * size).collect()
+        tile_order(size)
     };
     let per_texel: Vec<(Vec3, Option<DVec3>)> = {
         use rayon::prelude::*;
@@ -375,6 +397,16 @@ fn run_level(
                 (e.as_vec3() + term.eval(d), diff)
             })
             .collect()
+    };
+    // Back to index order (the subset is in it already).
+    let (texels, per_texel) = if subset_only {
+        (texels, per_texel)
+    } else {
+        let mut ordered = vec![(Vec3::ZERO, None); per_texel.len()];
+        for (&i, v) in texels.iter().zip(per_texel) {
+            ordered[i] = v;
+        }
+        ((0..ordered.len()).collect(), ordered)
     };
     let omega = cube::face_solid_angles(size);
     let (mut wsum, mut mean, mut esum, mut var) = (0.0f64, DVec3::ZERO, 0.0f64, DVec3::ZERO);
