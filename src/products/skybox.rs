@@ -181,7 +181,7 @@ impl Grid<'_> {
 pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
     let (w, h, n) = (env.width, env.height, size);
     // Sub-cells at most a third of the narrowest texel (at a face corner, ~(2/n)/3 rad).
-    let target = 2.0 / (3.0 * n as f64) / 3.0;
+    let target = 2.0 / (3.0 * n as f64) / 1.5;
     let dtheta = PI / h as f64;
     let split_v = ((dtheta / target).ceil() as usize).clamp(1, MAX_SPLIT);
     let split_u: Vec<usize> = (0..h)
