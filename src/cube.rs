@@ -130,10 +130,19 @@ pub fn texel_solid_angle(n: usize, col: usize, row: usize) -> f64 {
         .abs()
 }
 
-/// Solid angles of every texel of one face, row-major (shared by all six faces).
+/// Solid angles of every texel of one face, row-major (shared by all six faces): the same
+/// values as [`texel_solid_angle`], from each corner's area element computed once.
 pub fn face_solid_angles(n: usize) -> Vec<f64> {
+    let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
+    let corner: Vec<f64> = (0..(n + 1) * (n + 1))
+        .map(|i| area_element(c(i % (n + 1)), c(i / (n + 1))))
+        .collect();
+    let at = |col: usize, row: usize| corner[row * (n + 1) + col];
     (0..n * n)
-        .map(|i| texel_solid_angle(n, i % n, i / n))
+        .map(|i| {
+            let (col, row) = (i % n, i / n);
+            (at(col, row) - at(col, row + 1) - at(col + 1, row) + at(col + 1, row + 1)).abs()
+        })
         .collect()
 }
 
@@ -216,26 +225,49 @@ impl Cube {
         let (n, m) = (self.size, dst);
         let omega = face_solid_angles(n);
         let parent = |i: usize| (2 * i + 1) * m / (2 * n);
-        let mut acc = vec![[0.0f64; 4]; FACES * m * m];
-        for face in 0..FACES {
-            for row in 0..n {
-                for col in 0..n {
-                    let w = omega[row * n + col];
-                    let t = self.texel(face, col, row);
-                    let a = &mut acc[(face * m + parent(row)) * m + parent(col)];
-                    for c in 0..3 {
-                        a[c] += w * t[c] as f64;
-                    }
-                    a[3] += w;
+        use rayon::prelude::*;
+        let faces: Vec<Vec<Rgb>> = (0..FACES)
+            .into_par_iter()
+            .map(|face| {
+                if 2 * m == n {
+                    // Each parent's four children, in the order the general loop adds them.
+                    return (0..m * m)
+                        .map(|p| {
+                            let (pc, pr) = (p % m, p / m);
+                            let mut a = [0.0f64; 4];
+                            for (row, col) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                                let (row, col) = (2 * pr + row, 2 * pc + col);
+                                let w = omega[row * n + col];
+                                let t = self.texel(face, col, row);
+                                for c in 0..3 {
+                                    a[c] += w * t[c] as f64;
+                                }
+                                a[3] += w;
+                            }
+                            [0, 1, 2].map(|c| (a[c] / a[3]) as f32)
+                        })
+                        .collect();
                 }
-            }
-        }
+                let mut acc = vec![[0.0f64; 4]; m * m];
+                for row in 0..n {
+                    for col in 0..n {
+                        let w = omega[row * n + col];
+                        let t = self.texel(face, col, row);
+                        let a = &mut acc[parent(row) * m + parent(col)];
+                        for c in 0..3 {
+                            a[c] += w * t[c] as f64;
+                        }
+                        a[3] += w;
+                    }
+                }
+                acc.iter()
+                    .map(|a| [0, 1, 2].map(|c| (a[c] / a[3]) as f32))
+                    .collect()
+            })
+            .collect();
         Cube {
             size: m,
-            data: acc
-                .iter()
-                .map(|a| [0, 1, 2].map(|c| (a[c] / a[3]) as f32))
-                .collect(),
+            data: faces.concat(),
         }
     }
 

@@ -266,7 +266,12 @@ impl Quadrature {
                 // graded towards φ* (φ = φ* (1 - (1 - t)^3)) resolve that at grazing n.v.
                 for (frac, wp) in &self.azimuth_band {
                     let cos_phi = cos_0_pi(frac.map(|f| f * phi_max as f32));
-                    texel.lanes(&mut acc, (ch as f32, sh as f32), &cos_phi, wp.map(|x| x * w));
+                    texel.lanes(
+                        &mut acc,
+                        (ch as f32, sh as f32),
+                        &cos_phi,
+                        wp.map(|x| x * w),
+                    );
                 }
             }
         }
@@ -334,13 +339,7 @@ impl Texel {
     /// `(1 - Fc, Fc)`, at the half vector `(cos θh, sin θh)` and each lane's `cos φ`; lanes
     /// with `v.h <= 0` or `n.l <= 0` add nothing.
     #[inline(always)]
-    fn lanes(
-        &self,
-        acc: &mut Acc,
-        (ch, sh): (f32, f32),
-        cos_phi: &[f32; LANES],
-        w: [f32; LANES],
-    ) {
+    fn lanes(&self, acc: &mut Acc, (ch, sh): (f32, f32), cos_phi: &[f32; LANES], w: [f32; LANES]) {
         let (nv, a2) = (self.nv, self.a2);
         let (sv_sh, nv_ch) = (self.sv * sh, nv * ch);
         for j in 0..LANES {
@@ -427,7 +426,13 @@ mod tests {
     fn quadrature_builds_give_the_same_bits() {
         let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
         for g in [GeometryTerm::SmithGgxCorrelated, GeometryTerm::SchlickGgx] {
-            for (nv, r) in [(1e-6, 0.0), (0.013, 0.2), (0.37, 0.55), (0.9, 1.0), (1.0, 0.07)] {
+            for (nv, r) in [
+                (1e-6, 0.0),
+                (0.013, 0.2),
+                (0.37, 0.55),
+                (0.9, 1.0),
+                (1.0, 0.07),
+            ] {
                 let a = q.integrate(nv, r, g).map(f64::to_bits);
                 let b = q.integrate_portable(nv, r, g).map(f64::to_bits);
                 assert_eq!(a, b, "{g:?} n.v {nv} r {r}");

@@ -72,9 +72,24 @@ pub fn window(irradiance: &[[f64; 3]; 9]) -> Windowed {
     let dirs = search_directions();
     // Keep a margin above zero on the grid so the minimum between grid points stays >= 0.
     let floor = 1e-3 * irradiance[0].iter().cloned().fold(0.0, f64::max).max(0.0) * sh::C0;
+    // Each direction's reconstruction split by band, so a window is three products a channel.
+    let by_band: Vec<[[f64; 3]; 3]> = dirs
+        .iter()
+        .map(|&d| {
+            let mut b = [[0.0f64; 3]; 3];
+            for (k, y) in sh::basis(d).into_iter().enumerate() {
+                for c in 0..3 {
+                    b[sh::band(k)][c] += irradiance[k][c] * y;
+                }
+            }
+            b
+        })
+        .collect();
     let ok = |g: f64| {
-        let (_, c) = apply_window(irradiance, g);
-        reconstruction_min(&c, &dirs).iter().all(|m| *m >= floor)
+        let w = [0.0f64, 2.0, 6.0].map(|ll1| (-g * ll1).exp());
+        by_band
+            .iter()
+            .all(|b| (0..3).all(|c| w[0] * b[0][c] + w[1] * b[1][c] + w[2] * b[2][c] >= floor))
     };
     let gamma = if ok(0.0) {
         0.0

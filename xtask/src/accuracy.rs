@@ -469,6 +469,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let _ = writeln!(md, "\nThe reference's own error at this grid is up to ~8e-5 at grazing n.v and r near 1 (it converges towards the quadrature as its grid refines: `tests/brdf_lut.rs` compares against a 768-cell grid).");
     let _ = writeln!(md);
     let _ = writeln!(md, "![error vs time](accuracy.svg)\n");
+    let _ = writeln!(md, "The peers (forge-ibl-bake, gltf-ibl-sampler) on the same error-against-time axes, whole bakes against iblbake's presets: [peers.md](peers.md), ![peers](peers.svg) (`cargo xtask peers`).\n");
     md.push_str(&crate::formats::marked_section()?);
 
     let path = root().join("docs").join("accuracy.md");
@@ -572,31 +573,5 @@ fn plot(
         .draw()
         .map_err(|e| e.to_string())?;
     area.present().map_err(|e| e.to_string())?;
-    Ok(())
-}
-
-/// Scratch experiment (not committed).
-pub fn exp(args: &[String]) -> Result<(), String> {
-    let scales: Vec<f64> = args.iter().filter_map(|a| a.parse().ok()).collect();
-    let mut envs = Vec::new();
-    for f in FIXTURES {
-        let path = root().join("fixtures").join(f);
-        let env = input::load(&path, Default::default()).map_err(|e| e.to_string())?.env;
-        let refs = reference_for(&env);
-        envs.push((f, env, refs));
-    }
-    for variant in ["plain"] {
-        for &scale in &scales {
-            for (f, env, refs) in &envs {
-                let mut opts = Options { products: Products::SPECULAR, ..Options::default() };
-                let _ = variant;
-                let plan = opts.specular_plan();
-                opts.samples = Some(plan.iter().map(|l| ((l.samples as f64 * scale).round() as u32).max(if l.samples > 0 { 2 } else { 0 })).collect());
-                let r = spec_run(env, refs, &opts, 3)?;
-                let cells: Vec<String> = r.levels.iter().flatten().map(|(lm, _, e)| format!("{}/{}", pct(lm.rel_rmse), pct(*e))).collect();
-                println!("{variant:14} {f:13} x{scale:<6} {:5.0} ms  {}", r.ms, cells.join("  "));
-            }
-        }
-    }
     Ok(())
 }

@@ -30,7 +30,6 @@ fn main() {
         Some("bench") => bench::run(&args[1..]),
         Some("test") => test::run(&args[1..]),
         Some("accuracy") => accuracy::run(&args[1..]),
-        Some("exp") => accuracy::exp(&args[1..]),
         Some("oiio") => oiio::run(&args[1..]),
         Some("golden") => golden::run(&args[1..]),
         Some("engines") => engines::run(&args[1..]),
