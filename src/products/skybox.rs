@@ -1,7 +1,8 @@
 //! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
 //!
 //! Every source pixel is split into sub-cells no wider than a third of the smallest cube
-//! texel (bright-set pixels four times finer); each sub-cell's exact solid angle carries its
+//! texel (two thirds from a source with more pixels than the cube has texels; bright-set
+//! pixels four times finer); each sub-cell's exact solid angle carries its
 //! radiance to the texel its centre falls in. A texel holds the mean of the ordinary
 //! sub-cells it received, scaled by the share of it the bright pixels do not cover, plus the
 //! bright sub-cells' energy over its exact solid angle: a constant source comes back
@@ -180,8 +181,13 @@ impl Grid<'_> {
 /// Resamples `env` onto a cube with faces `size` wide.
 pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
     let (w, h, n) = (env.width, env.height, size);
-    // Sub-cells at most a third of the narrowest texel (at a face corner, ~(2/n)/3 rad).
-    let target = 2.0 / (3.0 * n as f64) / 1.5;
+    // Sub-cells at most a third of the narrowest texel (at a face corner, ~(2/n)/3 rad);
+    // two thirds when the source has more pixels than the cube has texels (a 4k or 8k input
+    // on a 512 cube), where every texel already averages several pixels. Where the cube is
+    // as fine as the source or finer, the coarser split raised the `high` preset's error
+    // on interior.exr from 0.20 % to 0.33 % (docs/peers.md), so it keeps the fine one.
+    let coarse_source = w > 4 * n;
+    let target = 2.0 / (3.0 * n as f64) / if coarse_source { 1.5 } else { 3.0 };
     let dtheta = PI / h as f64;
     let split_v = ((dtheta / target).ceil() as usize).clamp(1, MAX_SPLIT);
     let split_u: Vec<usize> = (0..h)
