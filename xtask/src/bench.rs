@@ -128,6 +128,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "- {f}: {m:.2} s with all cores; one thread takes {ratio:.2}x as long."
         );
     }
+    let _ = writeln!(
+        md,
+        "\nWhere the time goes (a `perf` profile at 1k, 4k and 8k, and what it led to): [profile.md](profile.md)."
+    );
     let _ = std::fs::remove_dir_all(&out);
     let path = root().join("docs").join("bench.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;

@@ -534,7 +534,8 @@ fn plot(points: &[(&str, String, f64, f64)]) -> Result<(), String> {
         .x_label_area_size(45)
         .y_label_area_size(70)
         .build_cartesian_2d(
-            (xmin * 0.6..xmax * 1.6).log_scale(),
+            // Room on the right for the peers' labels.
+            (xmin * 0.6..xmax * 6.0).log_scale(),
             (100.0 * ymin * 0.5..100.0 * ymax * 2.0).log_scale(),
         )
         .map_err(|e| e.to_string())?;
