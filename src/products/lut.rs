@@ -356,9 +356,15 @@ impl Texel {
             let m = (1.0 - vh).clamp(0.0, 1.0);
             let m2 = m * m;
             let fc = m2 * m2 * m;
-            let keep = if vh > 0.0 && nl > 0.0 { w[j] } else { 0.0 };
-            acc.a[j] += keep * (1.0 - fc) * weight;
-            acc.b[j] += keep * fc * weight;
+            // A select, not a multiplication by 0: outside the valid range `weight` may be
+            // infinite (its denominator can vanish for n.l < 0).
+            let valid = vh > 0.0 && nl > 0.0;
+            acc.a[j] += if valid {
+                w[j] * (1.0 - fc) * weight
+            } else {
+                0.0
+            };
+            acc.b[j] += if valid { w[j] * fc * weight } else { 0.0 };
         }
     }
 }
