@@ -225,18 +225,25 @@ impl Cube {
         let (n, m) = (self.size, dst);
         let omega = face_solid_angles(n);
         let parent = |i: usize| (2 * i + 1) * m / (2 * n);
+        // Children of parent row (or column) p: `first[p]..first[p + 1]` (parent() never
+        // decreases).
+        let mut first = vec![n; m + 1];
+        for i in (0..n).rev() {
+            first[parent(i)] = i;
+        }
+        for p in (0..m).rev() {
+            first[p] = first[p].min(first[p + 1]);
+        }
         use rayon::prelude::*;
         let faces: Vec<Vec<Rgb>> = (0..FACES)
             .into_par_iter()
             .map(|face| {
-                if 2 * m == n {
-                    // Each parent's four children, in the order the general loop adds them.
-                    return (0..m * m)
-                        .map(|p| {
-                            let (pc, pr) = (p % m, p / m);
-                            let mut a = [0.0f64; 4];
-                            for (row, col) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                                let (row, col) = (2 * pr + row, 2 * pc + col);
+                (0..m * m)
+                    .map(|p| {
+                        let (pc, pr) = (p % m, p / m);
+                        let mut a = [0.0f64; 4];
+                        for row in first[pr]..first[pr + 1] {
+                            for col in first[pc]..first[pc + 1] {
                                 let w = omega[row * n + col];
                                 let t = self.texel(face, col, row);
                                 for c in 0..3 {
@@ -244,24 +251,9 @@ impl Cube {
                                 }
                                 a[3] += w;
                             }
-                            [0, 1, 2].map(|c| (a[c] / a[3]) as f32)
-                        })
-                        .collect();
-                }
-                let mut acc = vec![[0.0f64; 4]; m * m];
-                for row in 0..n {
-                    for col in 0..n {
-                        let w = omega[row * n + col];
-                        let t = self.texel(face, col, row);
-                        let a = &mut acc[parent(row) * m + parent(col)];
-                        for c in 0..3 {
-                            a[c] += w * t[c] as f64;
                         }
-                        a[3] += w;
-                    }
-                }
-                acc.iter()
-                    .map(|a| [0, 1, 2].map(|c| (a[c] / a[3]) as f32))
+                        [0, 1, 2].map(|c| (a[c] / a[3]) as f32)
+                    })
                     .collect()
             })
             .collect();

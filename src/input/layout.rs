@@ -53,25 +53,21 @@ pub enum Laid {
 /// Face cells `(column, row, turned by 180 degrees)` of a cross, in face order (also how
 /// `--layout cross` writes one).
 pub fn cross_cells(vertical: bool) -> [(usize, usize, bool); 6] {
-    if vertical {
-        [
-            (2, 1, false),
-            (0, 1, false),
-            (1, 0, false),
-            (1, 2, false),
-            (1, 1, false),
-            (1, 3, true),
-        ]
+    // Both crosses hold +X, -X, +Y, -Y, +Z in the same cells; -Z is right of +X in the
+    // horizontal one, below -Y and turned in the vertical one.
+    let minus_z = if vertical {
+        (1, 3, true)
     } else {
-        [
-            (2, 1, false),
-            (0, 1, false),
-            (1, 0, false),
-            (1, 2, false),
-            (1, 1, false),
-            (3, 1, false),
-        ]
-    }
+        (3, 1, false)
+    };
+    [
+        (2, 1, false),
+        (0, 1, false),
+        (1, 0, false),
+        (1, 2, false),
+        (1, 1, false),
+        minus_z,
+    ]
 }
 
 /// The cube a cross holds (faces `n` wide).

@@ -149,24 +149,13 @@ pub fn materials(p: &Products) -> Vec<(&'static str, Material, Diffuse)> {
     if p.sh9.is_some() {
         rows.push(("dielectric, SH9", white, Diffuse::Sh9));
     }
-    rows.push((
-        "gold",
-        Material {
-            base: [1.0, 0.766, 0.336],
-            metallic: 1.0,
-            sheen: [0.0; 3],
-        },
-        Diffuse::Cube,
-    ));
-    rows.push((
-        "white metal",
-        Material {
-            base: [0.95, 0.95, 0.95],
-            metallic: 1.0,
-            sheen: [0.0; 3],
-        },
-        Diffuse::Cube,
-    ));
+    let metal = |base| Material {
+        base,
+        metallic: 1.0,
+        sheen: [0.0; 3],
+    };
+    rows.push(("gold", metal([1.0, 0.766, 0.336]), Diffuse::Cube));
+    rows.push(("white metal", metal([0.95, 0.95, 0.95]), Diffuse::Cube));
     if p.sheen.is_some() {
         rows.push((
             "cloth (sheen)",

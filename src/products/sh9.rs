@@ -56,8 +56,13 @@ pub fn reconstruction_min(coeffs: &[[f64; 3]; 9], dirs: &[glam::DVec3]) -> [f64;
     m
 }
 
+/// The window's factor for each band, `exp(-gamma l (l + 1))`.
+fn band_factors(gamma: f64) -> [f64; 3] {
+    [0.0f64, 2.0, 6.0].map(|ll1| (-gamma * ll1).exp())
+}
+
 fn apply_window(coeffs: &[[f64; 3]; 9], gamma: f64) -> ([f64; 3], [[f64; 3]; 9]) {
-    let w = [0.0f64, 2.0, 6.0].map(|ll1| (-gamma * ll1).exp());
+    let w = band_factors(gamma);
     let mut out = *coeffs;
     for (i, c) in out.iter_mut().enumerate() {
         for v in c.iter_mut() {
@@ -86,7 +91,7 @@ pub fn window(irradiance: &[[f64; 3]; 9]) -> Windowed {
         })
         .collect();
     let ok = |g: f64| {
-        let w = [0.0f64, 2.0, 6.0].map(|ll1| (-g * ll1).exp());
+        let w = band_factors(g);
         by_band
             .iter()
             .all(|b| (0..3).all(|c| w[0] * b[0][c] + w[1] * b[1][c] + w[2] * b[2][c] >= floor))

@@ -62,6 +62,17 @@ pub fn run_command(what: &str, cmd: &mut std::process::Command) -> Result<(), St
     }
 }
 
+/// Installs Debian packages with apt-get (no recommends, no prompts); an error names them.
+pub fn apt_install(packages: &[&str]) -> Result<(), String> {
+    run_command(
+        &format!("apt-get install {}", packages.join(" ")),
+        std::process::Command::new("apt-get")
+            .args(["install", "-y", "--no-install-recommends"])
+            .args(packages)
+            .env("DEBIAN_FRONTEND", "noninteractive"),
+    )
+}
+
 /// The median wall time of `runs` calls of `f`, in ms, and the last result.
 pub fn median_ms<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut times = Vec::new();

@@ -46,18 +46,7 @@ fn install() -> Result<(), String> {
     if Command::new("sbatch").arg("--version").output().is_ok() {
         return Ok(());
     }
-    crate::run_command(
-        "apt-get install slurm-wlm munge",
-        Command::new("apt-get")
-            .args([
-                "install",
-                "-y",
-                "--no-install-recommends",
-                "slurm-wlm",
-                "munge",
-            ])
-            .env("DEBIAN_FRONTEND", "noninteractive"),
-    )
+    crate::apt_install(&["slurm-wlm", "munge"])
 }
 
 fn start_munge() -> Result<Option<Child>, String> {
