@@ -277,11 +277,12 @@ pub fn cube_to_latlong(c: &Cube) -> Environment {
     for i in 0..w * h {
         for_subcells(n, w, h, i % w, i / w, m[i], |t, om| coverage[t] += om);
     }
+    let omega = cube::face_solid_angles(n);
     let scale: Vec<f64> = coverage
         .iter()
         .enumerate()
         .map(|(t, &cov)| {
-            let exact = cube::texel_solid_angle(n, t % n, (t / n) % n);
+            let exact = omega[t % (n * n)];
             if cov > 0.0 {
                 exact / cov
             } else {
