@@ -62,6 +62,9 @@ pub struct Options {
     pub sequence: Sequence,
     /// A different random shift of the point set for every texel.
     pub per_texel_rotation: bool,
+    /// Sample wide GGX lobes on a node grid coarser than the level and interpolate (see
+    /// `products::specular::node_grid`); off: every texel is sampled.
+    pub node_grid: bool,
     /// Target relative RMSE per specular level: each level doubles its samples (from the
     /// preset's count) until its error estimate is at most this.
     pub max_error: Option<f64>,
@@ -135,6 +138,7 @@ impl Default for Options {
             lod_bias: 0.0,
             sequence: Sequence::Hammersley,
             per_texel_rotation: false,
+            node_grid: true,
             max_error: None,
             bright_factor: bright::DEFAULT_FACTOR,
             irradiance_size: 32,
@@ -319,6 +323,7 @@ impl Options {
             lod_bias: self.lod_bias,
             sequence: self.sequence,
             per_texel_rotation: self.per_texel_rotation,
+            node_grid: self.node_grid,
         }
     }
 
@@ -680,6 +685,7 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
                 l.samples = 0;
                 baked.specular_reports[k] = specular::LevelReport {
                     samples: 0,
+                    grid: 0,
                     estimated_rel_rmse: 0.0,
                 };
             }
@@ -697,6 +703,7 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
             l.samples = 0;
             reports[k] = specular::LevelReport {
                 samples: 0,
+                grid: 0,
                 estimated_rel_rmse: 0.0,
             };
         }

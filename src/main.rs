@@ -88,6 +88,9 @@ enum Command {
         /// Plain importance sampling: every sample reads the finest source level.
         #[arg(long)]
         no_filtered: bool,
+        /// Sample every texel of the specular levels instead of a coarser node grid interpolated where the lobe is wide.
+        #[arg(long)]
+        every_texel: bool,
         /// Source mip bias of filtered importance sampling.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         lod_bias: f32,
@@ -309,6 +312,7 @@ fn run(cmd: Command) -> Result<(), String> {
             sequence,
             per_texel_rotation,
             no_filtered,
+            every_texel,
             lod_bias,
             bright_factor,
             irradiance_size,
@@ -364,6 +368,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 filtered: !no_filtered,
                 sequence,
                 per_texel_rotation,
+                node_grid: !every_texel,
                 max_error,
                 lod_bias,
                 bright_factor,

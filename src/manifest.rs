@@ -224,6 +224,10 @@ pub struct LevelInfo {
     pub alpha: f32,
     /// Importance samples per texel (0: copied from the skybox, or the reference quadrature).
     pub samples: u32,
+    /// Face width of the node grid the samples were taken on, the level's texels then
+    /// interpolated from it (quintic Lagrange in face coordinates) and the bright set added
+    /// at each texel; equal to `size` when every texel was sampled, 0 when none was.
+    pub node_grid: usize,
     /// The bake's own estimate of this level's relative RMSE (see docs/accuracy.md).
     pub estimated_rel_rmse: f64,
     /// False for a level copied from the skybox instead of filtered: level 0 of the

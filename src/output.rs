@@ -459,9 +459,14 @@ pub fn write(
             "filtered levels: brute-force quadrature over every source pixel (reference); others: the skybox".to_string()
         } else {
             format!(
-                "filtered levels: {} importance sampling ({:?}, {lobe}) of the environment without its bright set, plus the bright set integrated exactly; others: the skybox",
+                "filtered levels: {} importance sampling ({:?}, {lobe}) of the environment without its bright set{}, plus the bright set integrated exactly at every texel; others: the skybox",
                 if opts.filtered { "filtered" } else { "plain" },
-                opts.sequence
+                opts.sequence,
+                if lobe == "GGX" && opts.method().node_grid && !opts.per_texel_rotation {
+                    " at the nodes of each level's node_grid, interpolated to its texels"
+                } else {
+                    " at every texel"
+                }
             )
         }
     };
@@ -504,6 +509,7 @@ pub fn write(
                         Lobe::Charlie => crate::brdf::charlie_alpha(l.roughness as f64) as f32,
                     },
                     samples: l.samples,
+                    node_grid: reports.get(k).map_or(0, |r| r.grid),
                     estimated_rel_rmse: reports.get(k).map_or(0.0, |r| r.estimated_rel_rmse),
                     filtered: opts.filters_level(lobe, k),
                 })

@@ -7,53 +7,81 @@ use iblbake::metrics::{compare_texels, texel_subset};
 use iblbake::reference::Cells;
 use iblbake::{bake, cube, Options, Products};
 
-fn true_error(cells: &Cells, c: &cube::Cube, r: f32, seed: u64) -> f64 {
-    let idx = texel_subset(c.size, 384, seed);
-    let refs: Vec<[f64; 3]> = idx
-        .iter()
+/// The reference values on a seeded subset of the texels of a level `n` wide.
+fn reference_subset(cells: &Cells, n: usize, r: f32, seed: u64) -> (Vec<usize>, Vec<[f64; 3]>) {
+    use rayon::prelude::*;
+    let idx = texel_subset(n, 384, seed);
+    let refs = idx
+        .par_iter()
         .map(|&i| {
-            let n = c.size;
             let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
             cells.specular_at(d, r as f64).to_array()
         })
         .collect();
+    (idx, refs)
+}
+
+fn true_error(cells: &Cells, c: &cube::Cube, r: f32, seed: u64) -> f64 {
+    let (idx, refs) = reference_subset(cells, c.size, r, seed);
     compare_texels(c, &idx, &refs).rel_rmse
 }
 
+/// At 64 px every level is sampled at every texel; at 256 px levels 1-3 are sampled on node
+/// grids and interpolated, and the estimate covers the interpolation too.
 #[test]
 fn error_estimate_tracks_the_true_error_within_a_factor_of_two() {
     for name in ["sunrise.exr", "interior.exr"] {
         let env = load_fixture(name);
         let cells = Cells::new(&env);
-        for n in [32u32, 128, 512] {
-            let opts = Options {
-                products: Products::SPECULAR,
-                size: 64,
-                samples: Some(vec![0, n, n, n]),
+        for size in [64usize, 256] {
+            let plan = Options {
+                size,
                 ..Options::default()
-            };
-            let b = bake::bake(&env, &opts).unwrap();
-            let (plan, chain) = b.specular.unwrap();
-            for (k, ((l, c), rep)) in plan
-                .iter()
-                .zip(&chain)
-                .zip(&b.specular_reports)
-                .enumerate()
-                .skip(1)
-            {
-                let truth = true_error(&cells, c, l.roughness, k as u64);
-                let ratio = rep.estimated_rel_rmse / truth;
-                eprintln!(
-                    "{name} N {n} level {k} r {:.2}: estimate {:.4}% true {:.4}% ratio {ratio:.2}",
-                    l.roughness,
-                    100.0 * rep.estimated_rel_rmse,
-                    100.0 * truth
-                );
-                assert!(
-                    (0.5..=2.0).contains(&ratio),
-                    "{name} N {n} level {k}: ratio {ratio}"
-                );
             }
+            .specular_plan();
+            let refs: Vec<_> = plan
+                .iter()
+                .enumerate()
+                .map(|(k, l)| reference_subset(&cells, l.size, l.roughness, k as u64))
+                .collect();
+            let mut gridded = 0;
+            for n in [32u32, 128, 512] {
+                let opts = Options {
+                    products: Products::SPECULAR,
+                    size,
+                    samples: Some(vec![n; plan.len()]),
+                    ..Options::default()
+                };
+                let b = bake::bake(&env, &opts).unwrap();
+                let (plan, chain) = b.specular.unwrap();
+                for (k, ((l, c), rep)) in plan
+                    .iter()
+                    .zip(&chain)
+                    .zip(&b.specular_reports)
+                    .enumerate()
+                    .skip(1)
+                {
+                    let truth = compare_texels(c, &refs[k].0, &refs[k].1).rel_rmse;
+                    let ratio = rep.estimated_rel_rmse / truth;
+                    gridded += usize::from(rep.grid < l.size);
+                    eprintln!(
+                        "{name} {size} px N {n} level {k} r {:.2} grid {}: estimate {:.4}% true {:.4}% ratio {ratio:.2}",
+                        l.roughness,
+                        rep.grid,
+                        100.0 * rep.estimated_rel_rmse,
+                        100.0 * truth
+                    );
+                    assert!(
+                        (0.5..=2.0).contains(&ratio),
+                        "{name} N {n} level {k}: ratio {ratio}"
+                    );
+                }
+            }
+            assert_eq!(
+                gridded > 0,
+                size == 256,
+                "node grids only where lobes span several texels"
+            );
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The presets are error targets: every specular level at r >= 0.2 of a `draft`, `default` or
 //! `high` bake is within 3 %, 1 % or 0.3 % relative RMSE of the tests' own brute force, on
-//! the fixtures and on environments made to be hard.
+//! the fixtures and on environments made to be hard, at the default 256 px chain (whose r = 0.2
+//! to 0.6 levels are sampled on node grids).
 
 mod common;
 use common::*;
@@ -122,18 +123,18 @@ fn check(name: &str, env: &Environment, size: usize) {
 #[test]
 fn presets_hold_their_error_targets_on_the_fixtures() {
     for name in ["sunrise.exr", "interior.exr", "studio.exr"] {
-        check(name, &load_fixture(name), 128);
+        check(name, &load_fixture(name), 256);
     }
 }
 
 #[test]
 fn presets_hold_their_error_targets_on_a_dense_high_frequency_texture() {
-    check("dense texture", &dense_texture(1024, 512), 128);
+    check("dense texture", &dense_texture(1024, 512), 256);
 }
 
 #[test]
 fn presets_hold_their_error_targets_under_a_small_1e5_sun() {
-    check("small sun", &small_sun(1024, 512), 128);
+    check("small sun", &small_sun(1024, 512), 256);
 }
 
 #[test]
@@ -145,7 +146,7 @@ fn presets_hold_their_error_targets_with_a_window_of_38000_bright_pixels() {
         iblbake::bright::DEFAULT_MAX,
     );
     assert_eq!(bright.pixels.len(), 38_000, "every window pixel is bright");
-    check("big window", &env, 128);
+    check("big window", &env, 256);
 }
 
 #[test]

@@ -12,12 +12,21 @@
 //!   GGX lobes far from a tile of bright pixels (more than [`FAR_TILE_RADII`] of its radii)
 //!   take the tile as one point at its energy centre.
 //!
+//! Where a GGX lobe spans several texels, the sampled part is taken on a coarser grid of
+//! nodes on each face ([`node_grid`]: at least 2.5 nodes across the lobe's width `2 alpha`)
+//! and interpolated to the texels (quintic Lagrange in face coordinates); the result is
+//! band-limited by the lobe, so a few nodes across it hold it, and at the default chain's
+//! r = 0.2 level this is (63 + 6)^2 / 128^2 = 0.29 of the samples. The bright set is still integrated at
+//! every texel.
+//!
 //! Every level estimates its own error: on a fixed pseudo-random subset of its texels
 //! (about 1500, or all) the sampled part is also computed with half the samples, and
 //! `|E(N) - E(N/2)|` estimates the error of `E(N)`. This is Richardson's argument for an
 //! error that falls as `1/N` with the same sign (as low-discrepancy sets give here): then
 //! `E(N/2) - I = 2 (E(N) - I)`, so the difference is the error itself. The tests check it
-//! against the brute-force truth across fixtures and sample counts.
+//! against the brute-force truth across fixtures and sample counts. On a node grid the same
+//! subset texels are also sampled directly with `N`, and the interpolated values' RMS
+//! difference from those is the interpolation's part ([`Estimate`]).
 
 use crate::brdf::{self, Lobe};
 use crate::bright::BrightSet;
@@ -49,6 +58,10 @@ pub struct Method {
     pub sequence: Sequence,
     /// A different random shift of the point set for every texel (else one per level).
     pub per_texel_rotation: bool,
+    /// Sample GGX levels on a node grid coarser than their texels where the lobe is wide
+    /// enough ([`node_grid`]) and interpolate (else at every texel). Off under per-texel
+    /// rotation, which has no one point set for the nodes to share.
+    pub node_grid: bool,
 }
 
 impl Default for Method {
@@ -58,6 +71,7 @@ impl Default for Method {
             lod_bias: 0.0,
             sequence: Sequence::Hammersley,
             per_texel_rotation: false,
+            node_grid: true,
         }
     }
 }
@@ -67,9 +81,12 @@ impl Default for Method {
 pub struct LevelReport {
     /// Samples per texel used.
     pub samples: u32,
-    /// Estimated relative RMSE of the level's sampling (from `E(N)` vs `E(N/2)` on a subset
-    /// of texels; solid-angle weighted, worst channel, over the level's mean); 0 for copied
-    /// levels.
+    /// Face width of the node grid the sampled part was computed on and interpolated from
+    /// (the level's own width: at every texel; 0 for copied levels).
+    pub grid: usize,
+    /// Estimated relative RMSE of the level ([`Estimate::total`]: from `E(N)` vs `E(N/2)`
+    /// and, on a node grid, the interpolated vs the sampled values, on a subset of texels;
+    /// solid-angle weighted, worst channel, over the level's mean); 0 for copied levels.
     pub estimated_rel_rmse: f64,
 }
 
@@ -307,37 +324,158 @@ fn tile_order(size: usize) -> Vec<usize> {
     order
 }
 
-/// Filters one level with `samples` per texel; returns the level and its estimated
-/// relative RMSE.
+/// Face width of the node grid a level's sampled part is computed on, for a lobe at `alpha`
+/// over texels `size` wide: nodes no farther apart (at a face's centre) than
+/// `1 / NODES_PER_WIDTH` of the GGX lobe's width `2 alpha` and at least [`MIN_NODES`]
+/// across, or `size` itself (every texel sampled) where that grid would not be at most half
+/// as fine as the level. The Charlie lobe is sampled at every texel.
+pub fn node_grid(lobe: Lobe, alpha: f64, size: usize) -> usize {
+    if lobe != Lobe::Ggx {
+        return size;
+    }
+    // Spacing 2 / m at a face's centre <= 2 alpha / NODES_PER_WIDTH.
+    let m = (NODES_PER_WIDTH / alpha.max(1e-6))
+        .ceil()
+        .max(MIN_NODES as f64);
+    if m > (size / 2) as f64 {
+        size
+    } else {
+        m as usize
+    }
+}
+
+/// Fewest nodes across a face: coarser grids reach too far past the face's edges, where its
+/// coordinates stretch.
+const MIN_NODES: usize = 12;
+
+/// Nodes per GGX lobe width (`2 alpha`) of a level's node grid.
+pub const NODES_PER_WIDTH: f64 = 2.5;
+
+/// Nodes the interpolation reads on either axis (Lagrange of degree `POINTS - 1`).
+const POINTS: usize = 6;
+
+/// Nodes beyond each face edge, so every texel has [`POINTS`] nodes on either axis.
+const MARGIN: usize = POINTS / 2;
+
+/// A level's sampled part at the nodes of an `m`-wide grid on each face (with [`MARGIN`]
+/// nodes past the edges, on the face's plane extended), read back by Lagrange interpolation
+/// in face coordinates.
+struct NodeGrid {
+    m: usize,
+    values: Vec<DVec3>,
+}
+
+impl NodeGrid {
+    fn node_dir(m: usize, face: usize, i: usize, j: usize) -> Vec3 {
+        let c = |k: usize| 2.0 * (k as f32 - MARGIN as f32 + 0.5) / m as f32 - 1.0;
+        cube::face_point(face, c(i), c(j)).normalize()
+    }
+
+    fn new(m: usize, f: impl Fn(Vec3) -> DVec3 + Sync) -> NodeGrid {
+        use rayon::prelude::*;
+        let w = m + 2 * MARGIN;
+        let values = (0..6 * w * w)
+            .into_par_iter()
+            .map(|k| {
+                let (face, r) = (k / (w * w), k % (w * w));
+                f(Self::node_dir(m, face, r % w, r / w))
+            })
+            .collect();
+        NodeGrid { m, values }
+    }
+
+    /// The first of the [`POINTS`] nodes around face coordinate `c`, and their weights.
+    fn weights(&self, c: f32) -> (usize, [f64; POINTS]) {
+        let g = (c as f64 + 1.0) * 0.5 * self.m as f64 - 0.5 + MARGIN as f64;
+        let i0 = g.floor();
+        let t = g - i0;
+        let first = POINTS as f64 / 2.0 - 1.0;
+        let w = std::array::from_fn(|j| {
+            let xj = j as f64 - first;
+            (0..POINTS)
+                .filter(|&k| k != j)
+                .map(|k| {
+                    let xk = k as f64 - first;
+                    (t - xk) / (xj - xk)
+                })
+                .product()
+        });
+        (i0 as usize + 1 - POINTS / 2, w)
+    }
+
+    /// The interpolated value at face coordinates `(sc, tc)` of `face` (inside the face).
+    fn at(&self, face: usize, sc: f32, tc: f32) -> DVec3 {
+        let w = self.m + 2 * MARGIN;
+        let ((x0, wx), (y0, wy)) = (self.weights(sc), self.weights(tc));
+        let mut sum = DVec3::ZERO;
+        for (b, wyb) in wy.iter().enumerate() {
+            let row = (face * w + y0 + b) * w + x0;
+            let mut r = DVec3::ZERO;
+            for (a, wxa) in wx.iter().enumerate() {
+                r += self.values[row + a] * *wxa;
+            }
+            sum += r * *wyb;
+        }
+        sum
+    }
+}
+
+/// The parts of a level's estimated relative RMSE (solid-angle weighted, worst channel, over
+/// the level's mean, on the estimate's subset of texels).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// Of the sampling: `E(N)` against `E(N/2)` at the texels themselves.
+    pub sampling: f64,
+    /// Of the node grid: the interpolated values against `E(N)` sampled at the texels
+    /// themselves (0 when every texel was sampled).
+    pub interpolation: f64,
+}
+
+impl Estimate {
+    /// The level's estimated error: the larger part. The interpolation part holds the
+    /// interpolation's own error plus sampling noise (the texels' and the nodes', which the
+    /// interpolation averages down), so adding the sampling part to it counts that noise
+    /// twice; where both parts are alike the truth is at most ~1.4 times their maximum.
+    pub fn total(&self) -> f64 {
+        self.sampling.max(self.interpolation)
+    }
+}
+
+/// Filters one level with `samples` per texel, its sampled part on a node grid `grid` wide
+/// (`size`: at every texel); returns the level and its estimated relative RMSE.
 pub fn filter_level(
     level: (Lobe, usize, f32, u32),
+    grid: usize,
     src: &Sources,
     method: &Method,
     level_key: u64,
-) -> (Cube, f64) {
-    let (cube, est) = run_level(level, src, method, level_key, false);
+) -> (Cube, Estimate) {
+    let (cube, est) = run_level(level, grid, src, method, level_key, false);
     (cube.expect("every texel filtered"), est)
 }
 
-/// The estimated relative RMSE [`filter_level`] would report, from the texels of the
-/// estimate's subset alone (their mean standing in for the level's): a pilot, ~1.5 % of a
-/// large level's work.
+/// The estimated relative RMSE of sampling [`filter_level`] would report, from the texels of
+/// the estimate's subset alone (their mean standing in for the level's): a pilot, ~1.5 % of
+/// a large level's work.
 pub fn pilot_estimate(
     level: (Lobe, usize, f32, u32),
     src: &Sources,
     method: &Method,
     level_key: u64,
 ) -> f64 {
-    run_level(level, src, method, level_key, true).1
+    run_level(level, level.1, src, method, level_key, true)
+        .1
+        .sampling
 }
 
 fn run_level(
     (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
+    grid: usize,
     src: &Sources,
     method: &Method,
     level_key: u64,
     subset_only: bool,
-) -> (Option<Cube>, f64) {
+) -> (Option<Cube>, Estimate) {
     if copies_skybox(lobe, roughness, samples) {
         let c = src
             .skybox
@@ -345,12 +483,9 @@ fn run_level(
             .find(|c| c.size == size)
             .cloned()
             .unwrap_or_else(|| src.skybox[0].downsample(size));
-        return (Some(c), 0.0);
+        return (Some(c), Estimate::default());
     }
-    let alpha = match lobe {
-        Lobe::Ggx => (roughness as f64).powi(2),
-        Lobe::Charlie => brdf::charlie_alpha(roughness as f64),
-    };
+    let alpha = level_alpha(lobe, roughness);
     let (n, half) = (samples.max(2), (samples / 2).max(1));
     let base = src.dim.base_size();
     let sets = |shift| {
@@ -366,6 +501,14 @@ fn run_level(
         ]
     };
     let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
+    // Nodes need one point set for all (the grid is off under per-texel rotation).
+    let nodes = match &fixed {
+        Some([full, _]) if grid < size && !subset_only => Some(NodeGrid::new(grid, |d| {
+            let (t, b) = tangents(d);
+            full.weighted_mean(src.dim, [t, b, d])
+        })),
+        _ => None,
+    };
     let term = BrightTerm::new(src.bright, src.source, lobe, alpha);
     let texels: Vec<usize> = if subset_only {
         (0..6 * size * size)
@@ -374,13 +517,20 @@ fn run_level(
     } else {
         tile_order(size)
     };
-    let per_texel: Vec<(Vec3, Option<DVec3>)> = {
+    // Per texel: its value, and on the estimate's subset the differences the estimate is
+    // made of.
+    type Texel = (Vec3, Option<(DVec3, DVec3)>);
+    let per_texel: Vec<Texel> = {
         use rayon::prelude::*;
         texels
             .par_iter()
             .map(|&i| {
                 let (face, k) = (i / (size * size), i % (size * size));
-                let d = cube::texel_dir(face, size, k % size, k / size);
+                let (sc, tc) = (
+                    cube::texel_coord(size, k % size),
+                    cube::texel_coord(size, k / size),
+                );
+                let d = cube::face_point(face, sc, tc).normalize();
                 let (t, b) = tangents(d);
                 let own;
                 let [full, coarse] = match &fixed {
@@ -391,10 +541,20 @@ fn run_level(
                     }
                 };
                 let frame = [t, b, d];
-                let e = full.weighted_mean(src.dim, frame);
-                let diff =
-                    in_estimate_subset(i, size).then(|| e - coarse.weighted_mean(src.dim, frame));
-                (e.as_vec3() + term.eval(d), diff)
+                let subset = in_estimate_subset(i, size);
+                let value = match &nodes {
+                    Some(g) => g.at(face, sc, tc),
+                    None => full.weighted_mean(src.dim, frame),
+                };
+                // On the subset: E(N/2) - E(N), and the interpolated value - E(N).
+                let diff = subset.then(|| {
+                    let e = match &nodes {
+                        Some(_) => full.weighted_mean(src.dim, frame),
+                        None => value,
+                    };
+                    (coarse.weighted_mean(src.dim, frame) - e, value - e)
+                });
+                (value.max(DVec3::ZERO).as_vec3() + term.eval(d), diff)
             })
             .collect()
     };
@@ -402,38 +562,63 @@ fn run_level(
     let (texels, per_texel) = if subset_only {
         (texels, per_texel)
     } else {
-        let mut ordered = vec![(Vec3::ZERO, None); per_texel.len()];
+        let mut ordered: Vec<Texel> = vec![(Vec3::ZERO, None); per_texel.len()];
         for (&i, v) in texels.iter().zip(per_texel) {
             ordered[i] = v;
         }
         ((0..ordered.len()).collect(), ordered)
     };
     let omega = cube::face_solid_angles(size);
-    let (mut wsum, mut mean, mut esum, mut var) = (0.0f64, DVec3::ZERO, 0.0f64, DVec3::ZERO);
+    let (mut wsum, mut mean, mut esum) = (0.0f64, DVec3::ZERO, 0.0f64);
+    let (mut var_s, mut var_i) = (DVec3::ZERO, DVec3::ZERO);
     for (&i, (v, diff)) in texels.iter().zip(&per_texel) {
         let w = omega[i % (size * size)];
         wsum += w;
         mean += v.as_dvec3() * w;
-        if let Some(dd) = diff {
+        if let Some((s, d)) = diff {
             esum += w;
-            var += *dd * *dd * w;
+            var_s += *s * *s * w;
+            var_i += *d * *d * w;
         }
     }
-    let (mean, var) = (mean / wsum, var / esum);
-    let est = (0..3)
-        .map(|c| {
-            if mean[c] > 0.0 {
-                var[c].sqrt() / mean[c]
-            } else {
-                0.0
-            }
-        })
-        .fold(0.0, f64::max);
+    let mean = mean / wsum;
+    let rel = |var: DVec3| {
+        (0..3)
+            .map(|c| {
+                if mean[c] > 0.0 {
+                    (var[c] / esum).sqrt() / mean[c]
+                } else {
+                    0.0
+                }
+            })
+            .fold(0.0, f64::max)
+    };
+    let est = Estimate {
+        sampling: rel(var_s),
+        interpolation: if nodes.is_some() { rel(var_i) } else { 0.0 },
+    };
     let cube = (!subset_only).then(|| Cube {
         size,
         data: per_texel.iter().map(|(v, _)| v.to_array()).collect(),
     });
     (cube, est)
+}
+
+/// GGX alpha, or the Charlie lobe's, of perceptual roughness `r`.
+fn level_alpha(lobe: Lobe, r: f32) -> f64 {
+    match lobe {
+        Lobe::Ggx => (r as f64).powi(2),
+        Lobe::Charlie => brdf::charlie_alpha(r as f64),
+    }
+}
+
+/// The node grid [`filter_level`] uses for a level unless told otherwise.
+pub fn default_grid(lobe: Lobe, size: usize, roughness: f32, method: &Method) -> usize {
+    if method.per_texel_rotation || !method.node_grid {
+        size
+    } else {
+        node_grid(lobe, level_alpha(lobe, roughness), size)
+    }
 }
 
 /// Whether a level is a copy of the skybox's level of its size rather than filtered: GGX at
@@ -452,8 +637,10 @@ pub fn prefilter(
     plan.iter()
         .enumerate()
         .map(|(k, level)| {
+            let grid = default_grid(lobe, level.size, level.roughness, method);
             let (cube, est) = filter_level(
                 (lobe, level.size, level.roughness, level.samples),
+                grid,
                 src,
                 method,
                 k as u64,
@@ -467,7 +654,8 @@ pub fn prefilter(
                 cube,
                 LevelReport {
                     samples,
-                    estimated_rel_rmse: est,
+                    grid: if samples == 0 { 0 } else { grid },
+                    estimated_rel_rmse: est.total(),
                 },
             )
         })
@@ -479,7 +667,8 @@ pub fn prefilter(
 pub const TARGET_SAFETY: f64 = 0.5;
 
 /// Filters one level with the fewest samples (doubling from `start`, at most `max`) whose
-/// estimated relative RMSE is at most `target * TARGET_SAFETY`.
+/// estimated relative RMSE is at most `target * TARGET_SAFETY`; where the estimate misses
+/// and its interpolation share outweighs its sampling share, the node grid doubles instead.
 pub fn filter_level_to_target(
     lobe: Lobe,
     level: &LevelPlan,
@@ -492,30 +681,41 @@ pub fn filter_level_to_target(
     let copy = copies_skybox(lobe, level.roughness, level.samples);
     let key = (lobe, level.size, level.roughness);
     let mut n = if copy { 0 } else { start.max(2) };
+    let mut grid = default_grid(lobe, level.size, level.roughness, method);
+    let goal = target * TARGET_SAFETY;
     // Pilots on the estimate's texels find the count; the level is then filtered once (and
-    // doubled again in the rare case its own estimate, over the whole level's mean, misses).
+    // refined again in the rare case its own estimate, over the whole level's mean, misses).
     loop {
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
         while pilots
             && !copy
             && n < max
-            && pilot_estimate((key.0, key.1, key.2, n), src, method, level_key)
-                > target * TARGET_SAFETY
+            && pilot_estimate((key.0, key.1, key.2, n), src, method, level_key) > goal
         {
             n = (n * 2).min(max);
         }
-        let (cube, est) = filter_level((key.0, key.1, key.2, n), src, method, level_key);
-        if est <= target * TARGET_SAFETY || n >= max || copy {
+        let (cube, est) = filter_level((key.0, key.1, key.2, n), grid, src, method, level_key);
+        let refine_grid = grid < level.size && est.interpolation > est.sampling;
+        if est.total() <= goal || copy || (n >= max && !refine_grid) {
             return (
                 cube,
                 LevelReport {
                     samples: n,
-                    estimated_rel_rmse: est,
+                    grid: if copy { 0 } else { grid },
+                    estimated_rel_rmse: est.total(),
                 },
             );
         }
-        n = (n * 2).min(max);
+        if refine_grid {
+            grid = if 2 * grid > level.size / 2 {
+                level.size
+            } else {
+                2 * grid
+            };
+        } else {
+            n = (n * 2).min(max);
+        }
     }
 }
 
@@ -531,6 +731,42 @@ pub fn linear_roughness(k: usize, levels: usize) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn node_grid_interpolation_is_exact_for_quintic_polynomials_up_to_the_face_edges() {
+        let p = |x: f64, y: f64| 1.0 + x - 2.0 * x.powi(5) + 0.5 * x * x * y.powi(3) + y.powi(5);
+        let m = 12;
+        let w = m + 2 * MARGIN;
+        let c = |k: usize| 2.0 * (k as f64 - MARGIN as f64 + 0.5) / m as f64 - 1.0;
+        let values = (0..6 * w * w)
+            .map(|k| {
+                let (f, r) = (k / (w * w), k % (w * w));
+                DVec3::splat(p(c(r % w), c(r / w)) * (f + 1) as f64)
+            })
+            .collect();
+        let grid = NodeGrid { m, values };
+        for f in 0..6 {
+            for (sc, tc) in [(-0.999, 0.3), (0.0, 0.0), (0.97, -0.999), (0.42, 0.999)] {
+                let got = grid.at(f, sc, tc).x;
+                let want = p(sc as f64, tc as f64) * (f + 1) as f64;
+                assert!(
+                    (got - want).abs() < 1e-9 * want.abs().max(1.0),
+                    "{got} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn node_grids_only_where_the_lobe_spans_several_texels() {
+        // r = 0.2 at 128 px: 2.5 / 0.04 nodes; at 64 px that is not half as fine.
+        assert_eq!(node_grid(Lobe::Ggx, 0.04, 128), 63);
+        assert_eq!(node_grid(Lobe::Ggx, 0.04, 64), 64);
+        // Never coarser than MIN_NODES, and a 16 px level cannot halve that.
+        assert_eq!(node_grid(Lobe::Ggx, 1.0, 32), MIN_NODES);
+        assert_eq!(node_grid(Lobe::Ggx, 1.0, 16), 16);
+        assert_eq!(node_grid(Lobe::Charlie, 0.5, 128), 128);
+    }
 
     #[test]
     fn tangent_frames_are_orthonormal_even_at_the_poles() {
