@@ -441,16 +441,50 @@ impl Estimate {
     }
 }
 
+/// One texel of the estimate's subset: `E(N)` and `E(N/2)` sampled at the texel, the value
+/// the level holds there before the bright set (the interpolated one on a node grid), and
+/// the bright set's term.
+#[derive(Clone, Copy, Debug)]
+struct SubsetTexel {
+    index: usize,
+    full: DVec3,
+    half: DVec3,
+    value: DVec3,
+    bright: Vec3,
+}
+
+/// A pilot's run over a level's estimate subset at one sample count: its estimate, and the
+/// texels' values, which the level's own run at that count takes instead of sampling them
+/// again.
+pub struct Pilot {
+    samples: u32,
+    texels: Vec<SubsetTexel>,
+    /// The estimated relative RMSE of sampling.
+    pub estimate: f64,
+}
+
+impl Pilot {
+    fn get(&self, samples: u32, i: usize) -> Option<&SubsetTexel> {
+        if samples != self.samples {
+            return None;
+        }
+        let k = self.texels.binary_search_by_key(&i, |t| t.index).ok()?;
+        Some(&self.texels[k])
+    }
+}
+
 /// Filters one level with `samples` per texel, its sampled part on a node grid `grid` wide
-/// (`size`: at every texel); returns the level and its estimated relative RMSE.
+/// (`size`: at every texel), reusing the subset texels of a `pilot` at the same count;
+/// returns the level and its estimated relative RMSE.
 pub fn filter_level(
     level: (Lobe, usize, f32, u32),
     grid: usize,
     src: &Sources,
     method: &Method,
     level_key: u64,
+    pilot: Option<&Pilot>,
 ) -> (Cube, Estimate) {
-    let (cube, est) = run_level(level, grid, src, method, level_key, false);
+    let (cube, est, _) = run_level(level, grid, src, method, level_key, Some(pilot));
     (cube.expect("every texel filtered"), est)
 }
 
@@ -462,20 +496,22 @@ pub fn pilot_estimate(
     src: &Sources,
     method: &Method,
     level_key: u64,
-) -> f64 {
-    run_level(level, level.1, src, method, level_key, true)
-        .1
-        .sampling
+) -> Pilot {
+    run_level(level, level.1, src, method, level_key, None)
+        .2
+        .expect("a pilot's texels")
 }
 
+/// Filters a level (`whole`, with an optional pilot to reuse) or only its estimate subset
+/// (`None`: a pilot).
 fn run_level(
     (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
     grid: usize,
     src: &Sources,
     method: &Method,
     level_key: u64,
-    subset_only: bool,
-) -> (Option<Cube>, Estimate) {
+    whole: Option<Option<&Pilot>>,
+) -> (Option<Cube>, Estimate, Option<Pilot>) {
     if copies_skybox(lobe, roughness, samples) {
         let c = src
             .skybox
@@ -483,8 +519,10 @@ fn run_level(
             .find(|c| c.size == size)
             .cloned()
             .unwrap_or_else(|| src.skybox[0].downsample(size));
-        return (Some(c), Estimate::default());
+        return (Some(c), Estimate::default(), None);
     }
+    let subset_only = whole.is_none();
+    let pilot = whole.flatten();
     let alpha = level_alpha(lobe, roughness);
     let (n, half) = (samples.max(2), (samples / 2).max(1));
     let base = src.dim.base_size();
@@ -517,9 +555,8 @@ fn run_level(
     } else {
         tile_order(size)
     };
-    // Per texel: its value, and on the estimate's subset the differences the estimate is
-    // made of.
-    type Texel = (Vec3, Option<(DVec3, DVec3)>);
+    // Per texel: its value, and on the estimate's subset what the estimate is made of.
+    type Texel = (Vec3, Option<SubsetTexel>);
     let per_texel: Vec<Texel> = {
         use rayon::prelude::*;
         texels
@@ -531,6 +568,15 @@ fn run_level(
                     cube::texel_coord(size, k / size),
                 );
                 let d = cube::face_point(face, sc, tc).normalize();
+                let value = |full: DVec3| match &nodes {
+                    Some(g) => g.at(face, sc, tc),
+                    None => full,
+                };
+                if let Some(p) = pilot.and_then(|p| p.get(n, i)) {
+                    let v = value(p.full);
+                    let sub = SubsetTexel { value: v, ..*p };
+                    return (v.max(DVec3::ZERO).as_vec3() + p.bright, Some(sub));
+                }
                 let (t, b) = tangents(d);
                 let own;
                 let [full, coarse] = match &fixed {
@@ -541,20 +587,23 @@ fn run_level(
                     }
                 };
                 let frame = [t, b, d];
-                let subset = in_estimate_subset(i, size);
-                let value = match &nodes {
-                    Some(g) => g.at(face, sc, tc),
-                    None => full.weighted_mean(src.dim, frame),
-                };
-                // On the subset: E(N/2) - E(N), and the interpolated value - E(N).
-                let diff = subset.then(|| {
-                    let e = match &nodes {
-                        Some(_) => full.weighted_mean(src.dim, frame),
-                        None => value,
+                let bright = term.eval(d);
+                if !in_estimate_subset(i, size) {
+                    let v = match &nodes {
+                        Some(g) => g.at(face, sc, tc),
+                        None => full.weighted_mean(src.dim, frame),
                     };
-                    (coarse.weighted_mean(src.dim, frame) - e, value - e)
-                });
-                (value.max(DVec3::ZERO).as_vec3() + term.eval(d), diff)
+                    return (v.max(DVec3::ZERO).as_vec3() + bright, None);
+                }
+                let e = full.weighted_mean(src.dim, frame);
+                let sub = SubsetTexel {
+                    index: i,
+                    full: e,
+                    half: coarse.weighted_mean(src.dim, frame),
+                    value: value(e),
+                    bright,
+                };
+                (sub.value.max(DVec3::ZERO).as_vec3() + bright, Some(sub))
             })
             .collect()
     };
@@ -571,14 +620,16 @@ fn run_level(
     let omega = cube::face_solid_angles(size);
     let (mut wsum, mut mean, mut esum) = (0.0f64, DVec3::ZERO, 0.0f64);
     let (mut var_s, mut var_i) = (DVec3::ZERO, DVec3::ZERO);
-    for (&i, (v, diff)) in texels.iter().zip(&per_texel) {
+    for (&i, (v, sub)) in texels.iter().zip(&per_texel) {
         let w = omega[i % (size * size)];
         wsum += w;
         mean += v.as_dvec3() * w;
-        if let Some((s, d)) = diff {
+        if let Some(t) = sub {
+            // E(N/2) - E(N), and the interpolated value - E(N) (0 without a grid).
+            let (s, d) = (t.half - t.full, t.value - t.full);
             esum += w;
-            var_s += *s * *s * w;
-            var_i += *d * *d * w;
+            var_s += s * s * w;
+            var_i += d * d * w;
         }
     }
     let mean = mean / wsum;
@@ -597,11 +648,20 @@ fn run_level(
         sampling: rel(var_s),
         interpolation: if nodes.is_some() { rel(var_i) } else { 0.0 },
     };
-    let cube = (!subset_only).then(|| Cube {
+    if subset_only {
+        let texels = per_texel.into_iter().filter_map(|(_, s)| s).collect();
+        let pilot = Pilot {
+            samples: n,
+            texels,
+            estimate: est.sampling,
+        };
+        return (None, est, Some(pilot));
+    }
+    let cube = Cube {
         size,
         data: per_texel.iter().map(|(v, _)| v.to_array()).collect(),
-    });
-    (cube, est)
+    };
+    (Some(cube), est, None)
 }
 
 /// GGX alpha, or the Charlie lobe's, of perceptual roughness `r`.
@@ -644,6 +704,7 @@ pub fn prefilter(
                 src,
                 method,
                 k as u64,
+                None,
             );
             let samples = if copies_skybox(lobe, level.roughness, level.samples) {
                 0
@@ -685,17 +746,27 @@ pub fn filter_level_to_target(
     let goal = target * TARGET_SAFETY;
     // Pilots on the estimate's texels find the count; the level is then filtered once (and
     // refined again in the rare case its own estimate, over the whole level's mean, misses).
+    let mut pilot = None;
     loop {
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
-        while pilots
-            && !copy
-            && n < max
-            && pilot_estimate((key.0, key.1, key.2, n), src, method, level_key) > goal
-        {
+        while pilots && !copy && n < max {
+            let p = pilot_estimate((key.0, key.1, key.2, n), src, method, level_key);
+            let met = p.estimate <= goal;
+            pilot = Some(p);
+            if met {
+                break;
+            }
             n = (n * 2).min(max);
         }
-        let (cube, est) = filter_level((key.0, key.1, key.2, n), grid, src, method, level_key);
+        let (cube, est) = filter_level(
+            (key.0, key.1, key.2, n),
+            grid,
+            src,
+            method,
+            level_key,
+            pilot.as_ref(),
+        );
         let refine_grid = grid < level.size && est.interpolation > est.sampling;
         if est.total() <= goal || copy || (n >= max && !refine_grid) {
             return (
