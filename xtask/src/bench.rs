@@ -314,21 +314,48 @@ Each test scene of `fixtures/scenes` planned (`iblbake plan`) and baked from int
 
 /// A full bake of each fixture at each preset (error targets), runs interleaved.
 fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
-    use iblbake::Quality;
+    use iblbake::{Options, Products, Quality};
     let _ = writeln!(
         md,
-        "\n## Presets\n\nA full bake at each preset, runs interleaved ({runs} each, median). Each preset is an error target on every specular level's estimate (draft 3 %, default 1 %, high 0.3 %), reached from its starting counts by doubling where a pilot on the estimate's texels says so; `samples` is what each level used.\n\n| fixture | preset | median s | specular ms | samples per level |\n|---|---|---|---|---|"
+        "\n## Presets\n\nA full bake at each preset, then the default preset baking the specular chain alone (`--products specular`) and with every texel sampled (`--every-texel`, no node grids), runs interleaved ({runs} each, median). Each preset is an error target on every specular level's estimate (draft 3 %, default 1 %, high 0.3 %), reached from its starting counts by doubling where a pilot on the estimate's texels says so; `samples` is what each level used.\n\n| fixture | bake | median s | specular ms | samples per level |\n|---|---|---|---|---|"
     );
+    let preset = |quality| Options {
+        quality,
+        ..Options::default()
+    };
+    let variants = [
+        ("Draft", preset(Quality::Draft)),
+        ("Default", preset(Quality::Default)),
+        ("High", preset(Quality::High)),
+        (
+            "Default, --products specular",
+            Options {
+                products: Products::SPECULAR,
+                ..Options::default()
+            },
+        ),
+        (
+            "Default, --every-texel",
+            Options {
+                node_grid: false,
+                ..Options::default()
+            },
+        ),
+    ];
     for f in ["sunrise.exr", "interior.exr"] {
         let input = root().join("fixtures").join(f);
-        let qs = [Quality::Draft, Quality::Default, Quality::High];
-        let mut secs = vec![Vec::new(); qs.len()];
-        let mut spec = vec![Vec::new(); qs.len()];
-        let mut samples = vec![Vec::new(); qs.len()];
+        let mut secs = vec![Vec::new(); variants.len()];
+        let mut spec = vec![Vec::new(); variants.len()];
+        let mut samples = vec![Vec::new(); variants.len()];
         for _ in 0..runs {
-            for (i, q) in qs.iter().enumerate() {
-                let (s, res) =
-                    time(|| Bake::new(&input).out_dir(out).quality(*q).force(true).run());
+            for (i, (_, opts)) in variants.iter().enumerate() {
+                let (s, res) = time(|| {
+                    Bake::new(&input)
+                        .out_dir(out)
+                        .options(opts.clone())
+                        .force(true)
+                        .run()
+                });
                 let res = res.map_err(|e| e.to_string())?;
                 let m = res.manifest.ok_or("a bake without bake.json")?;
                 secs[i].push(s);
@@ -340,10 +367,10 @@ fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), St
                     .unwrap_or_default();
             }
         }
-        for (i, q) in qs.iter().enumerate() {
+        for (i, (label, _)) in variants.iter().enumerate() {
             let _ = writeln!(
                 md,
-                "| {f} | {q:?} | {:.3} | {:.0} | {:?} |",
+                "| {f} | {label} | {:.3} | {:.0} | {:?} |",
                 median(secs[i].clone()),
                 median(spec[i].clone()),
                 samples[i]
