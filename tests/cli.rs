@@ -402,3 +402,46 @@ fn extract_sun_on_a_studio_refuses_in_one_line_and_writes_nothing() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--extract-sun or --keep-sun"));
 }
+
+#[test]
+fn every_texel_flag_samples_every_texel_and_bake_json_names_each_levels_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("studio.exr");
+    let grids = |flag: Option<&str>, sub: &str| -> Vec<(u64, u64)> {
+        let out = dir.path().join(sub);
+        let mut args = vec![
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--products",
+            "specular",
+            "--samples",
+            "16,16,16,16,16",
+        ];
+        args.extend(flag);
+        let o = iblbake(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("bake.json")).unwrap()).unwrap();
+        m["products"]["specular"]["levels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|l| {
+                (
+                    l["size"].as_u64().unwrap(),
+                    l["node_grid"].as_u64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let default = grids(None, "grid");
+    let every = grids(Some("--every-texel"), "every");
+    // Level 0 is the skybox (no samples); the r = 0.2 level (128 px) is sampled on 63 nodes.
+    assert_eq!(default[0].1, 0);
+    assert_eq!(default[1], (128, 63));
+    for (k, (size, grid)) in every.iter().enumerate().skip(1) {
+        assert_eq!(grid, size, "level {k} sampled at every texel");
+    }
+}
