@@ -805,12 +805,14 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
             }
         });
         let r = skybox::resample(env, &bright, src_size.max(opts.size));
-        let skybox_chain = r.skybox.mip_chain();
         // Only the filters read the chain without the bright set.
         let filters = p.contains(Products::SPECULAR)
             || p.contains(Products::SHEEN)
             || p.contains(Products::IRRADIANCE);
-        let dim_chain = filters.then(|| r.dim.mip_chain());
+        let (skybox_chain, dim_chain) = rayon::join(
+            || r.skybox.mip_chain(),
+            || filters.then(|| r.dim.mip_chain()),
+        );
         (Some(bright), Some(skybox_chain), dim_chain)
     } else {
         (None, None, None)

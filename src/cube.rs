@@ -133,12 +133,15 @@ pub fn texel_solid_angle(n: usize, col: usize, row: usize) -> f64 {
 /// Solid angles of every texel of one face, row-major (shared by all six faces): the same
 /// values as [`texel_solid_angle`], from each corner's area element computed once.
 pub fn face_solid_angles(n: usize) -> Vec<f64> {
+    use rayon::prelude::*;
     let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
     let corner: Vec<f64> = (0..(n + 1) * (n + 1))
+        .into_par_iter()
         .map(|i| area_element(c(i % (n + 1)), c(i / (n + 1))))
         .collect();
     let at = |col: usize, row: usize| corner[row * (n + 1) + col];
     (0..n * n)
+        .into_par_iter()
         .map(|i| {
             let (col, row) = (i % n, i / n);
             (at(col, row) - at(col, row + 1) - at(col + 1, row) + at(col + 1, row + 1)).abs()

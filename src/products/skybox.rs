@@ -249,13 +249,16 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
     }
 
     let face_omega = cube::face_solid_angles(n);
-    // Per texel (skybox, dim), faces in parallel.
-    let texels: Vec<([f32; 3], [f32; 3])> = (0..FACES * n * n)
-        .into_par_iter()
-        .map(|idx| {
+    // Per texel (skybox, dim), in parallel, written in place.
+    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
+    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
+    sky.par_iter_mut()
+        .zip(dim.par_iter_mut())
+        .enumerate()
+        .for_each(|(idx, (sky, dim))| {
             let (face, k) = (idx / (n * n), idx % (n * n));
             let t = &faces[face][k];
-            if t[6] + t[7] > 0.0 {
+            (*sky, *dim) = if t[6] + t[7] > 0.0 {
                 // The bright sub-cells are fine, so their weight measures the share f of the
                 // texel the bright pixels cover; the dim sub-cells give the mean radiance of
                 // the rest. Texel = (1 - f) dim mean + bright energy / exact solid angle:
@@ -279,10 +282,8 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
                     env.pixels[i]
                 };
                 (env.pixels[i], dim)
-            }
-        })
-        .collect();
-    let (sky, dim): (Vec<_>, Vec<_>) = texels.into_iter().unzip();
+            };
+        });
     let (skybox, dim) = (Cube { size: n, data: sky }, Cube { size: n, data: dim });
     Resampled { skybox, dim }
 }
