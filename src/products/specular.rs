@@ -16,8 +16,8 @@
 //! nodes on each face ([`node_grid`]: at least 2.5 nodes across the lobe's width `2 alpha`)
 //! and interpolated to the texels (quintic Lagrange in face coordinates); the result is
 //! band-limited by the lobe, so a few nodes across it hold it, and at the default chain's
-//! r = 0.2 level this is (63 + 6)^2 / 128^2 = 0.29 of the samples. The bright set is still integrated at
-//! every texel.
+//! r = 0.2 level this is (63 + 6)^2 / 128^2 = 0.29 of the samples. The bright set is still
+//! integrated at every texel.
 //!
 //! Every level estimates its own error: on a fixed pseudo-random subset of its texels
 //! (about 1500, or all) the sampled part is also computed with half the samples, and
@@ -434,8 +434,9 @@ pub struct Estimate {
 impl Estimate {
     /// The level's estimated error: the larger part. The interpolation part holds the
     /// interpolation's own error plus sampling noise (the texels' and the nodes', which the
-    /// interpolation averages down), so adding the sampling part to it counts that noise
-    /// twice; where both parts are alike the truth is at most ~1.4 times their maximum.
+    /// interpolation averages down), so adding the sampling part to it would count that
+    /// noise twice; if each part bounds its own error, the truth is at most sqrt(2) times
+    /// their maximum.
     pub fn total(&self) -> f64 {
         self.sampling.max(self.interpolation)
     }
