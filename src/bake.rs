@@ -768,6 +768,7 @@ fn filter_chain(
                     k as u64,
                     target,
                     (start, 1 << 16),
+                    specular::default_grid(lobe, l.size, l.roughness, &method),
                 )
             })
             .collect(),

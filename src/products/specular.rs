@@ -729,8 +729,11 @@ pub fn prefilter(
 pub const TARGET_SAFETY: f64 = 0.5;
 
 /// Filters one level with the fewest samples (doubling from `start`, at most `max`) whose
-/// estimated relative RMSE is at most `target * TARGET_SAFETY`; where the estimate misses
-/// and its interpolation share outweighs its sampling share, the node grid doubles instead.
+/// estimated relative RMSE is at most `target * TARGET_SAFETY`, starting on a node grid
+/// `grid` wide ([`default_grid`] unless testing); where the estimate misses and its
+/// interpolation part outweighs its sampling part, the grid doubles instead (up to every
+/// texel).
+#[allow(clippy::too_many_arguments)]
 pub fn filter_level_to_target(
     lobe: Lobe,
     level: &LevelPlan,
@@ -739,11 +742,12 @@ pub fn filter_level_to_target(
     level_key: u64,
     target: f64,
     (start, max): (u32, u32),
+    grid: usize,
 ) -> (Cube, LevelReport) {
     let copy = copies_skybox(lobe, level.roughness, level.samples);
     let key = (lobe, level.size, level.roughness);
     let mut n = if copy { 0 } else { start.max(2) };
-    let mut grid = default_grid(lobe, level.size, level.roughness, method);
+    let mut grid = grid.min(level.size);
     let goal = target * TARGET_SAFETY;
     // Pilots on the estimate's texels find the count; the level is then filtered once (and
     // refined again in the rare case its own estimate, over the whole level's mean, misses).
@@ -752,6 +756,12 @@ pub fn filter_level_to_target(
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
         while pilots && !copy && n < max {
+            if pilot
+                .as_ref()
+                .is_some_and(|p: &Pilot| p.samples == n && p.estimate <= goal)
+            {
+                break; // met at this count before the grid was refined
+            }
             let p = pilot_estimate((key.0, key.1, key.2, n), src, method, level_key);
             let met = p.estimate <= goal;
             pilot = Some(p);
