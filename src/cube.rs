@@ -122,12 +122,22 @@ fn area_element(x: f64, y: f64) -> f64 {
     (x * y).atan2((x * x + y * y + 1.0).sqrt())
 }
 
+/// The solid angle between four corners' area elements `[x0y0, x0y1, x1y0, x1y1]`.
+#[inline]
+fn between_corners([a00, a01, a10, a11]: [f64; 4]) -> f64 {
+    (a00 - a01 - a10 + a11).abs()
+}
+
 /// Exact solid angle of texel `(col, row)` of a face `n` wide (the same on every face).
 pub fn texel_solid_angle(n: usize, col: usize, row: usize) -> f64 {
     let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
     let (x0, x1, y0, y1) = (c(col), c(col + 1), c(row), c(row + 1));
-    (area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1))
-        .abs()
+    between_corners([
+        area_element(x0, y0),
+        area_element(x0, y1),
+        area_element(x1, y0),
+        area_element(x1, y1),
+    ])
 }
 
 /// Solid angles of every texel of one face, row-major (shared by all six faces): the same
@@ -144,7 +154,12 @@ pub fn face_solid_angles(n: usize) -> Vec<f64> {
         .into_par_iter()
         .map(|i| {
             let (col, row) = (i % n, i / n);
-            (at(col, row) - at(col, row + 1) - at(col + 1, row) + at(col + 1, row + 1)).abs()
+            between_corners([
+                at(col, row),
+                at(col, row + 1),
+                at(col + 1, row),
+                at(col + 1, row + 1),
+            ])
         })
         .collect()
 }
@@ -411,6 +426,16 @@ mod tests {
                     let d = texel_dir(face, n, col, row);
                     assert_eq!(dir_to_index(n, d), (face * n + row) * n + col);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn face_solid_angles_are_each_texels_solid_angle() {
+        for n in [1usize, 3, 16] {
+            let face = face_solid_angles(n);
+            for (i, w) in face.iter().enumerate() {
+                assert_eq!(*w, texel_solid_angle(n, i % n, i / n), "n {n} texel {i}");
             }
         }
     }

@@ -462,7 +462,7 @@ pub fn write(
                 "filtered levels: {} importance sampling ({:?}, {lobe}) of the environment without its bright set{}, plus the bright set integrated exactly at every texel; others: the skybox",
                 if opts.filtered { "filtered" } else { "plain" },
                 opts.sequence,
-                if lobe == "GGX" && opts.method().node_grid && !opts.per_texel_rotation {
+                if lobe == "GGX" && opts.method().uses_node_grids() {
                     " at the nodes of each level's node_grid, interpolated to its texels"
                 } else {
                     " at every texel"

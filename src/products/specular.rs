@@ -64,6 +64,14 @@ pub struct Method {
     pub node_grid: bool,
 }
 
+impl Method {
+    /// Whether wide GGX lobes are sampled on node grids: asked for, and one point set is
+    /// shared by all texels (not under per-texel rotation).
+    pub fn uses_node_grids(&self) -> bool {
+        self.node_grid && !self.per_texel_rotation
+    }
+}
+
 impl Default for Method {
     fn default() -> Self {
         Method {
@@ -569,14 +577,17 @@ fn run_level(
                     cube::texel_coord(size, k / size),
                 );
                 let d = cube::face_point(face, sc, tc).normalize();
-                let value = |full: DVec3| match &nodes {
-                    Some(g) => g.at(face, sc, tc),
-                    None => full,
-                };
+                // Before the bright set: interpolated from the nodes where there is a grid.
+                let interpolated = nodes.as_ref().map(|g| g.at(face, sc, tc));
+                let texel = |v: DVec3, bright: Vec3| v.max(DVec3::ZERO).as_vec3() + bright;
                 if let Some(p) = pilot.and_then(|p| p.get(n, i)) {
-                    let v = value(p.full);
-                    let sub = SubsetTexel { value: v, ..*p };
-                    return (v.max(DVec3::ZERO).as_vec3() + p.bright, Some(sub));
+                    let value = interpolated.unwrap_or(p.full);
+                    return (texel(value, p.bright), Some(SubsetTexel { value, ..*p }));
+                }
+                let bright = term.eval(d);
+                let subset = in_estimate_subset(i, size);
+                if let (Some(v), false) = (interpolated, subset) {
+                    return (texel(v, bright), None);
                 }
                 let (t, b) = tangents(d);
                 let own;
@@ -588,23 +599,19 @@ fn run_level(
                     }
                 };
                 let frame = [t, b, d];
-                let bright = term.eval(d);
-                if !in_estimate_subset(i, size) {
-                    let v = match &nodes {
-                        Some(g) => g.at(face, sc, tc),
-                        None => full.weighted_mean(src.dim, frame),
-                    };
-                    return (v.max(DVec3::ZERO).as_vec3() + bright, None);
-                }
                 let e = full.weighted_mean(src.dim, frame);
+                let value = interpolated.unwrap_or(e);
+                if !subset {
+                    return (texel(value, bright), None);
+                }
                 let sub = SubsetTexel {
                     index: i,
                     full: e,
                     half: coarse.weighted_mean(src.dim, frame),
-                    value: value(e),
+                    value,
                     bright,
                 };
-                (sub.value.max(DVec3::ZERO).as_vec3() + bright, Some(sub))
+                (texel(value, bright), Some(sub))
             })
             .collect()
     };
@@ -675,7 +682,7 @@ fn level_alpha(lobe: Lobe, r: f32) -> f64 {
 
 /// The node grid [`filter_level`] uses for a level unless told otherwise.
 pub fn default_grid(lobe: Lobe, size: usize, roughness: f32, method: &Method) -> usize {
-    if method.per_texel_rotation || !method.node_grid {
+    if !method.uses_node_grids() {
         size
     } else {
         node_grid(lobe, level_alpha(lobe, roughness), size)
