@@ -1,6 +1,7 @@
 //! The in-memory bake: options, and the pipeline from an environment to its products.
 //! Only the products asked for are computed; the skybox chain is made once and feeds
-//! the specular and sheen filters, and the dim chain feeds them and irradiance.
+//! the specular and sheen filters, and the dim chain feeds them and irradiance. Products
+//! that need nothing of each other are computed at the same time.
 
 use crate::brdf::Lobe;
 use crate::bright::{self, BrightSet};
@@ -414,7 +415,9 @@ pub fn chain_levels_to(size: usize, smallest: usize) -> usize {
     (size / smallest).ilog2() as usize + 1
 }
 
-/// Wall time of each step, in milliseconds.
+/// Wall time of each step, in milliseconds. Independent steps run at once (SH9 and the LUT
+/// beside the cube's products, the irradiance beside the filtered chains), so their times
+/// overlap and need not add up to the bake's.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Timings {
     /// The rotation (`--rotate`, `--align-sun`) and finding and removing the sun.
@@ -783,12 +786,72 @@ fn filter_chain(
 
 fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     let p = opts.products_to_bake();
+    // SH9 and the LUT need neither the cube nor each other: they run beside the cube's
+    // products, which keeps both cores busy through the serial parts of either.
+    let (cubes, (sh, lut_out, sh9_ms, lut_ms)) = rayon::join(
+        || cube_products(env, opts, p),
+        || free_products(env, opts, p),
+    );
+    let CubeProducts {
+        bright,
+        skybox,
+        specular,
+        specular_reports,
+        sheen,
+        irradiance: irr,
+        mut timings,
+    } = cubes;
+    timings.sh9_ms = sh9_ms;
+    timings.lut_ms = lut_ms;
+
+    Ok(Baked {
+        skybox: if p.contains(Products::SKYBOX) {
+            skybox.map(|chain| {
+                chain
+                    .into_iter()
+                    .skip_while(|c| c.size > opts.size)
+                    .collect()
+            })
+        } else {
+            None
+        },
+        specular,
+        specular_reports,
+        sheen,
+        irradiance: irr,
+        sh9: sh,
+        lut: lut_out,
+        bright,
+        sun: None,
+        sun_not_found: None,
+        rotate_deg: 0.0,
+        timings,
+    })
+}
+
+/// What the cube's products made: the bright set, the skybox chain, the filtered chains and
+/// the irradiance cube, with their timings.
+struct CubeProducts {
+    bright: Option<BrightSet>,
+    skybox: Option<Vec<Cube>>,
+    specular: Option<(Vec<specular::LevelPlan>, Vec<Cube>)>,
+    specular_reports: Vec<specular::LevelReport>,
+    sheen: Option<(
+        Vec<specular::LevelPlan>,
+        Vec<Cube>,
+        Vec<specular::LevelReport>,
+    )>,
+    irradiance: Option<Cube>,
+    timings: Timings,
+}
+
+/// The resample and everything that reads it: the filtered chains beside the irradiance.
+fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts {
     let mut timings = Timings::default();
     let needs_cube = p.contains(Products::SKYBOX)
         || p.contains(Products::SPECULAR)
         || p.contains(Products::SHEEN)
         || p.contains(Products::IRRADIANCE);
-
     let t = Instant::now();
     let (bright, skybox, dim) = if needs_cube {
         let bright = if opts.bright_factor > 0.0 {
@@ -820,60 +883,79 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
     };
     timings.resample_ms = ms(t);
 
-    let mut specular = None;
-    let mut specular_reports = Vec::new();
-    let mut sheen = None;
-    if p.contains(Products::SPECULAR) || p.contains(Products::SHEEN) {
-        let (sky, dim, bright) = (
-            skybox.as_ref().expect("cube made"),
-            dim.as_ref().expect("cube made"),
-            bright.as_ref().expect("cube made"),
-        );
-        let lookup = SeamlessChain::new(dim);
-        let src = specular::Sources {
-            skybox: sky,
-            dim: &lookup,
-            bright,
-            source: (env.width, env.height),
-        };
-        if p.contains(Products::SPECULAR) {
+    // Under the reference quality the irradiance comes from quadrature alone.
+    let irradiance = || {
+        (p.contains(Products::IRRADIANCE) && opts.quality != Quality::Reference).then(|| {
             let t = Instant::now();
-            let (plan, chain, reports) = filter_chain(Lobe::Ggx, opts.specular_plan(), &src, opts);
-            specular_reports = reports;
-            specular = Some((plan, chain));
-            timings.specular_ms = ms(t);
+            let c = irradiance::convolve(
+                opts.irradiance_size,
+                opts.irradiance_source_size,
+                dim.as_ref().expect("cube made"),
+                bright.as_ref().expect("cube made"),
+            );
+            (c, ms(t))
+        })
+    };
+    let filtered = || {
+        let mut out = (None, Vec::new(), None, 0.0, 0.0);
+        if p.contains(Products::SPECULAR) || p.contains(Products::SHEEN) {
+            let (sky, dim, bright) = (
+                skybox.as_ref().expect("cube made"),
+                dim.as_ref().expect("cube made"),
+                bright.as_ref().expect("cube made"),
+            );
+            let lookup = SeamlessChain::new(dim);
+            let src = specular::Sources {
+                skybox: sky,
+                dim: &lookup,
+                bright,
+                source: (env.width, env.height),
+            };
+            if p.contains(Products::SPECULAR) {
+                let t = Instant::now();
+                let (plan, chain, reports) =
+                    filter_chain(Lobe::Ggx, opts.specular_plan(), &src, opts);
+                (out.0, out.1, out.3) = (Some((plan, chain)), reports, ms(t));
+            }
+            if p.contains(Products::SHEEN) {
+                let t = Instant::now();
+                out.2 = Some(filter_chain(Lobe::Charlie, opts.sheen_plan(), &src, opts));
+                out.4 = ms(t);
+            }
         }
-        if p.contains(Products::SHEEN) {
-            let t = Instant::now();
-            sheen = Some(filter_chain(Lobe::Charlie, opts.sheen_plan(), &src, opts));
-            timings.sheen_ms = ms(t);
-        }
+        out
+    };
+    let ((specular, specular_reports, sheen, specular_ms, sheen_ms), irr) =
+        rayon::join(filtered, irradiance);
+    timings.specular_ms = specular_ms;
+    timings.sheen_ms = sheen_ms;
+    let irradiance = irr.map(|(c, t)| {
+        timings.irradiance_ms = t;
+        c
+    });
+    CubeProducts {
+        bright,
+        skybox,
+        specular,
+        specular_reports,
+        sheen,
+        irradiance,
+        timings,
     }
+}
 
-    // Under the reference quality the irradiance and the LUT come from quadrature alone.
-    let reference = opts.quality == Quality::Reference;
-    let mut irr = None;
-    if p.contains(Products::IRRADIANCE) && !reference {
-        let t = Instant::now();
-        irr = Some(irradiance::convolve(
-            opts.irradiance_size,
-            opts.irradiance_source_size,
-            dim.as_ref().expect("cube made"),
-            bright.as_ref().expect("cube made"),
-        ));
-        timings.irradiance_ms = ms(t);
-    }
-
-    let mut sh = None;
-    if p.contains(Products::SH9) {
-        let t = Instant::now();
-        sh = Some(sh9::project(env));
-        timings.sh9_ms = ms(t);
-    }
-
-    let mut lut_out = None;
-    if p.contains(Products::BRDF_LUT) && !reference {
-        let t = Instant::now();
+/// SH9 (from the lat-long source) and the BRDF LUT, with their times in milliseconds.
+fn free_products(
+    env: &Environment,
+    opts: &Options,
+    p: Products,
+) -> (Option<sh9::Sh9>, Option<lut::Lut>, f64, f64) {
+    let t = Instant::now();
+    let sh = p.contains(Products::SH9).then(|| sh9::project(env));
+    let sh9_ms = if sh.is_some() { ms(t) } else { 0.0 };
+    // Under the reference quality the LUT comes from quadrature alone.
+    let t = Instant::now();
+    let lut = (p.contains(Products::BRDF_LUT) && opts.quality != Quality::Reference).then(|| {
         let mut l = match opts.lut_samples {
             None => lut::bake_quadrature(opts.lut_size, opts.lut_size, opts.geometry),
             Some(n) => lut::bake(opts.lut_size, opts.lut_size, n, opts.geometry),
@@ -885,31 +967,8 @@ fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
                 opts.lut_samples.unwrap_or(lut::SHEEN_SAMPLES),
             ));
         }
-        lut_out = Some(l);
-        timings.lut_ms = ms(t);
-    }
-
-    Ok(Baked {
-        skybox: if p.contains(Products::SKYBOX) {
-            skybox.map(|chain| {
-                chain
-                    .into_iter()
-                    .skip_while(|c| c.size > opts.size)
-                    .collect()
-            })
-        } else {
-            None
-        },
-        specular,
-        specular_reports,
-        sheen,
-        irradiance: irr,
-        sh9: sh,
-        lut: lut_out,
-        bright,
-        sun: None,
-        sun_not_found: None,
-        rotate_deg: 0.0,
-        timings,
-    })
+        l
+    });
+    let lut_ms = if lut.is_some() { ms(t) } else { 0.0 };
+    (sh, lut, sh9_ms, lut_ms)
 }

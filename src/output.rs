@@ -12,6 +12,8 @@ use crate::manifest::*;
 use crate::products::lut::Lut;
 use crate::profile::{Container, CubeFile, Profile};
 use crate::{OutputFormat, Outputs};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Files written to temporary names, renamed into place by [`Staging::commit`].
@@ -45,6 +47,31 @@ impl Staging {
 
     /// Writes `bytes` under a temporary name for final name `name`.
     pub fn add(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
+        self.add_all(&[(name, bytes)])
+    }
+
+    /// [`Staging::add`] of every `(name, bytes)`, written in parallel, staged in this order.
+    pub fn add_all(&mut self, files: &[(&str, &[u8])]) -> Result<()> {
+        let written: Vec<Result<(PathBuf, PathBuf)>> = files
+            .par_iter()
+            .map(|&(name, bytes)| self.write_temporary(name, bytes))
+            .collect();
+        // Every file written is staged (and so removed again if the bake fails) before the
+        // first failure, in this order, is reported.
+        let mut first_error = None;
+        for w in written {
+            match w {
+                Ok(pair) => self.staged.push(pair),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        first_error.map_or(Ok(()), Err)
+    }
+
+    /// Writes `bytes` to the temporary name for `name`: (temporary, final) paths.
+    fn write_temporary(&self, name: &str, bytes: &[u8]) -> Result<(PathBuf, PathBuf)> {
         let dest = self.dir.join(name);
         if let Some(p) = &self.protect {
             if same_file(&dest, p) {
@@ -61,8 +88,7 @@ impl Staging {
             path: dest.clone(),
             source,
         })?;
-        self.staged.push((tmp, dest));
-        Ok(())
+        Ok((tmp, dest))
     }
 
     /// Renames every staged file into place, in the order added. Destinations that could not
@@ -118,17 +144,20 @@ pub fn clamped_energy_share(chain: &[Cube], max: [f32; 3]) -> f64 {
     }
 }
 
-/// Encodes and stages one cube chain of `product` where the profile puts it; returns its
-/// file records and what the format clamped.
-fn stage_cube(
-    st: &mut Staging,
+/// One chain's files, encoded: each record with its bytes, and what the format clamped.
+type EncodedCube = (Vec<(FileInfo, Vec<u8>)>, Clamped);
+
+/// Lat-long views of a chain: (width, height, how many levels from level 0).
+type LatlongViews = Option<(usize, usize, usize)>;
+
+/// Encodes one cube chain of `product` as the profile's `target` asks.
+fn encode_cube(
     product: &str,
     chain: &[Cube],
     opts: &Options,
     target: &CubeFile,
-    // Lat-long views: (width, height, how many levels from level 0).
-    latlong: Option<(usize, usize, usize)>,
-) -> Result<(Vec<FileInfo>, Clamped)> {
+    latlong: LatlongViews,
+) -> Result<EncodedCube> {
     let (format, precision) = (opts.format, opts.precision);
     let chain = if target.first_level_only {
         &chain[..1]
@@ -186,14 +215,16 @@ fn stage_cube(
         if c > 0 {
             clamped.energy_share = clamped_energy_share(chain, clamped.format_max);
         }
-        files.push(FileInfo {
-            path: target.name.clone(),
-            container,
-            format: fmt,
-            levels: format!("0..{}", levels - 1),
-            blake3: hash(&bytes),
-        });
-        st.add(&target.name, &bytes)?;
+        files.push((
+            FileInfo {
+                path: target.name.clone(),
+                container,
+                format: fmt,
+                levels: format!("0..{}", levels - 1),
+                blake3: hash(&bytes),
+            },
+            bytes,
+        ));
     }
     if format.exr() {
         for (k, level) in chain.iter().enumerate() {
@@ -248,26 +279,30 @@ fn stage_cube(
                 }
             };
             for (file, bytes, what) in images {
-                files.push(FileInfo {
-                    path: file.clone(),
-                    container: "exr",
-                    format: what,
-                    levels: k.to_string(),
-                    blake3: hash(&bytes),
-                });
-                st.add(&file, &bytes)?;
+                files.push((
+                    FileInfo {
+                        path: file.clone(),
+                        container: "exr",
+                        format: what,
+                        levels: k.to_string(),
+                        blake3: hash(&bytes),
+                    },
+                    bytes,
+                ));
             }
             if let Some((w, h, _)) = latlong.filter(|l| k < l.2) {
                 let file = format!("{product}_mip{k}_latlong.exr");
                 let bytes = encode::exr::encode_latlong(level, w, h, Path::new(&file))?;
-                files.push(FileInfo {
-                    path: file.clone(),
-                    container: "exr",
-                    format: format!("RGB float32, lat-long view {w} x {h}"),
-                    levels: k.to_string(),
-                    blake3: hash(&bytes),
-                });
-                st.add(&file, &bytes)?;
+                files.push((
+                    FileInfo {
+                        path: file.clone(),
+                        container: "exr",
+                        format: format!("RGB float32, lat-long view {w} x {h}"),
+                        levels: k.to_string(),
+                        blake3: hash(&bytes),
+                    },
+                    bytes,
+                ));
             }
         }
     }
@@ -430,29 +465,63 @@ pub fn write(
     let mut clamped = 0;
     let name = opts.profile.base_name(opts, input_path, out_dir);
     let sh = baked.sh9.as_ref();
-    let mut cube = |st: &mut Staging, product: &str, chain: &[Cube], latlong| -> Result<CubeInfo> {
-        let target = opts.profile.cube_file(product, &name, opts, sh);
-        let (files, c) = stage_cube(st, product, chain, opts, &target, latlong)?;
+    // The cube chains are most of the bytes: encoded in parallel, staged in this order.
+    let cube_chains: Vec<(&str, &[Cube], LatlongViews)> = [
+        baked
+            .skybox
+            .as_deref()
+            .map(|c| ("skybox", c, views.map(|(w, h)| (w, h, 1)))),
+        baked
+            .specular
+            .as_ref()
+            .map(|(_, c)| ("specular", &c[..], views.map(|(w, h)| (w, h, usize::MAX)))),
+        baked
+            .sheen
+            .as_ref()
+            .map(|(_, c, _)| ("sheen", &c[..], views.map(|(w, h)| (w, h, usize::MAX)))),
+        baked
+            .irradiance
+            .as_ref()
+            .map(|c| ("irradiance", std::slice::from_ref(c), None)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let encoded: Vec<(CubeFile, Result<EncodedCube>)> = cube_chains
+        .par_iter()
+        .map(|&(product, chain, latlong)| {
+            let target = opts.profile.cube_file(product, &name, opts, sh);
+            let e = encode_cube(product, chain, opts, &target, latlong);
+            (target, e)
+        })
+        .collect();
+    // The first failure in this order is the one reported.
+    let encoded = encoded
+        .into_iter()
+        .map(|(t, e)| e.map(|e| (t, e)))
+        .collect::<Result<Vec<_>>>()?;
+    let mut infos = BTreeMap::new();
+    let mut staged = Vec::new();
+    for (&(product, chain, _), (target, (files, c))) in cube_chains.iter().zip(&encoded) {
         clamped += c.values;
-        Ok(CubeInfo {
+        staged.extend(files.iter().map(|(f, b)| (f.path.as_str(), &b[..])));
+        let info = CubeInfo {
             face_size: chain[0].size,
             level_count: if target.first_level_only {
                 1
             } else {
                 chain.len()
             },
-            files,
-            clamped: c,
-        })
-    };
+            files: files.iter().map(|(f, _)| f.clone()).collect(),
+            clamped: *c,
+        };
+        infos.insert(product, info);
+    }
+    st.add_all(&staged)?;
+    let mut cube = |product: &str| infos.remove(product).expect("encoded above");
 
-    if let Some(chain) = &baked.skybox {
-        products.skybox = Some(cube(
-            &mut st,
-            "skybox",
-            chain,
-            views.map(|(w, h)| (w, h, 1)),
-        )?);
+    if baked.skybox.is_some() {
+        products.skybox = Some(cube("skybox"));
     }
     let method = |lobe: &str| {
         if opts.quality == crate::Quality::Reference {
@@ -486,17 +555,12 @@ pub fn write(
         ),
     ];
     for (product, lobe, chain) in chains {
-        let Some((plan, chain, reports)) = chain else {
+        let Some((plan, _, reports)) = chain else {
             continue;
         };
         let info = SpecularInfo {
             error_target: opts.error_target(lobe),
-            cube: cube(
-                &mut st,
-                product,
-                chain,
-                views.map(|(w, h)| (w, h, usize::MAX)),
-            )?,
+            cube: cube(product),
             levels: plan
                 .iter()
                 .enumerate()
@@ -524,13 +588,8 @@ pub fn write(
             Lobe::Charlie => products.sheen = Some(info),
         }
     }
-    if let Some(irr) = &baked.irradiance {
-        products.irradiance = Some(cube(
-            &mut st,
-            "irradiance",
-            std::slice::from_ref(irr),
-            None,
-        )?);
+    if baked.irradiance.is_some() {
+        products.irradiance = Some(cube("irradiance"));
     }
     if let Some(sh) = &baked.sh9 {
         let code = encode::code::sh9_rust(sh, baked.sun.as_ref()).into_bytes();
