@@ -1,14 +1,20 @@
 //! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
 //!
-//! Every source pixel is split into sub-cells no wider than a third of the smallest cube
-//! texel (two thirds from a source with more pixels than the cube has texels; bright-set
-//! pixels four times finer); each sub-cell's exact solid angle carries its
-//! radiance to the texel its centre falls in. A texel holds the mean of the ordinary
-//! sub-cells it received, scaled by the share of it the bright pixels do not cover, plus the
-//! bright sub-cells' energy over its exact solid angle: a constant source comes back
-//! exactly, a sun of a few pixels keeps its energy (which neither point sampling nor a
-//! weight-normalised splat would), and no texel exceeds the source's brightest pixel.
+//! Each texel takes the mean of the source over its area: every pixel's radiance weighted by
+//! the solid angle it shares with the texel. The overlaps are measured in thin strips of
+//! azimuth: along a strip's middle meridian the texel and pixel-row boundaries it crosses
+//! are found in closed form (a texel edge is a great circle, a pixel row a circle of
+//! latitude), and each piece between two crossings has the exact solid angle
+//! `dphi (cos theta_a - cos theta_b)` of its strip. A strip lies in one pixel column; on the
+//! side faces it is also cut at the texel columns' meridians, so only the texel rows' curves
+//! are taken where they cross its middle. Strips are at most half a texel and half a pixel
+//! wide, thinner near a polar face's axes (where texel edges run almost along them) and in
+//! columns that hold a bright pixel. The cost is one step per crossing: linear in the
+//! source's pixels plus the cube's texels. `tests/resample.rs` holds it against a brute
+//! force.
 //!
+//! A constant source comes back exactly (a texel divides by the solid angle it gathered), a
+//! sun of a few pixels keeps its energy, and no texel exceeds the source's brightest pixel.
 //! The same pass also yields the *dim* cube: the resample without the bright set, which is
 //! what the specular and irradiance filters read (the bright pixels they add exactly).
 
@@ -17,7 +23,6 @@ use crate::cube::{self, Cube, FACES};
 use crate::equirect;
 use crate::input::Environment;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
 use std::f64::consts::{FRAC_PI_4, PI};
 
 /// The resampled environment, with and without its bright pixels.
@@ -28,228 +33,306 @@ pub struct Resampled {
     pub dim: Cube,
 }
 
-/// Largest number of sub-cells a pixel is split into along one axis.
-const MAX_SPLIT: usize = 256;
+/// Strips per texel width: a strip is at most half a texel (and half a pixel) wide.
+const STRIPS_PER_TEXEL: f64 = 2.0;
 
-const MARGIN: f64 = 0.02;
+/// Within this angle (radians) of a polar face's axes, where the texel edges near the
+/// centre run almost along the strips, strips are thinner in proportion.
+const AXIS_ANGLE: f64 = 0.1;
 
-/// Whether a source row with polar range `[t0, t1]` can touch `face`.
-fn row_may_touch(face: usize, (t0, t1): (f64, f64)) -> bool {
-    let top = 0.9553166181245093 + MARGIN; // acos(1/sqrt(3)): the face corners' polar angle
-    match face {
-        2 => t0 <= top,
-        3 => t1 >= PI - top,
-        _ => t1 >= FRAC_PI_4 - MARGIN && t0 <= 3.0 * FRAC_PI_4 + MARGIN,
+/// Strips are this many times thinner in a source column holding a bright pixel, so a
+/// sun's energy is shared among its texels as exactly as a dim pixel's.
+const BRIGHT_STRIPS: f64 = 8.0;
+
+/// Per pixel-row boundary `j` (polar angle `theta_j = j pi / h`): `cos`, `tan` and `cot`.
+struct RowBounds {
+    cos: Vec<f64>,
+    tan: Vec<f64>,
+    cot: Vec<f64>,
+}
+
+impl RowBounds {
+    fn new(h: usize) -> Self {
+        let theta = |j: usize| PI * j as f64 / h as f64;
+        let (mut cos, mut tan, mut cot) = (vec![], vec![], vec![]);
+        for j in 0..=h {
+            let (s, c) = theta(j).sin_cos();
+            cos.push(if j == 0 {
+                1.0
+            } else if j == h {
+                -1.0
+            } else {
+                c
+            });
+            // Boundaries at or past the equator are never reached by a polar face's walk.
+            tan.push(if 2 * j < h { s / c } else { f64::INFINITY });
+            cot.push(if j == 0 {
+                f64::INFINITY
+            } else if j == h {
+                f64::NEG_INFINITY
+            } else {
+                c / s
+            });
+        }
+        RowBounds { cos, tan, cot }
     }
 }
 
-/// Whether a source column with azimuth range `[p0, p1]` can touch `face` (any column can
-/// touch the top and bottom faces).
-fn col_may_touch(face: usize, (p0, p1): (f64, f64)) -> bool {
+/// A face's gathered source: per texel, `[sky rgb, dim rgb, solid angle, 0]`.
+struct Gather<'a> {
+    env: &'a Environment,
+    bright: &'a BrightSet,
+    /// Per source column: whether it holds a bright pixel (its strips are thinner).
+    bright_cols: &'a [bool],
+    acc: Vec<[f64; 8]>,
+}
+
+/// Pieces of one texel summed apart, added to the texel once when the walk leaves it.
+struct Run {
+    k: usize,
+    sum: [f64; 8],
+}
+
+impl Run {
+    /// Adds the run to its texel.
+    #[inline(always)]
+    fn flush(&self, g: &mut Gather) {
+        let t = &mut g.acc[self.k];
+        for c in 0..8 {
+            t[c] += self.sum[c];
+        }
+    }
+
+    /// Adds pixel `i`'s radiance over solid angle `omega` to texel `k`.
+    #[inline(always)]
+    fn add(&mut self, g: &mut Gather, k: usize, i: usize, omega: f64) {
+        if k != self.k {
+            self.flush(g);
+            self.sum = [0.0; 8];
+            self.k = k;
+        }
+        let p = g.env.pixels[i];
+        let dim = if g.bright.mask[i] { 0.0 } else { 1.0 };
+        for c in 0..3 {
+            let e = omega * p[c] as f64;
+            self.sum[c] += e;
+            self.sum[3 + c] += e * dim;
+        }
+        self.sum[6] += omega;
+    }
+}
+
+/// First texel along a walk from a face's centre in direction sign `a` (`n` texels).
+fn centre_cell(n: usize, a: f64) -> i64 {
+    if n % 2 == 1 || a >= 0.0 {
+        (n / 2) as i64
+    } else {
+        (n / 2) as i64 - 1
+    }
+}
+
+/// `r` (distance from the face's centre in face coordinates) at which a walk in direction
+/// component `a` leaves cell `x` of `n`.
+#[inline(always)]
+fn cell_exit(n: usize, x: i64, a: f64) -> f64 {
+    if a > 0.0 {
+        (2.0 * (x + 1) as f64 / n as f64 - 1.0) / a
+    } else if a < 0.0 {
+        (2.0 * x as f64 / n as f64 - 1.0) / a
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The polar face `face` (2: +Y, 3: -Y) of a cube `n` wide.
+fn gather_polar(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
+    let (w, h) = (g.env.width, g.env.height);
+    let dphi = 2.0 * PI / w as f64;
+    // The face's corners lie sqrt(2) from its centre.
+    let base = (std::f64::consts::SQRT_2 * dphi * n as f64 / 2.0) * STRIPS_PER_TEXEL;
+    for col in 0..w {
+        let phi0 = equirect::col_phi(w, col).0;
+        // Angle from the column's centre to the nearest face axis, along which texel edges
+        // run nearly radially: strips there are thinner.
+        let mid = phi0 + 0.5 * dphi;
+        let beta = ((mid + 0.25 * PI).rem_euclid(0.5 * PI) - 0.25 * PI).abs();
+        let bm = if g.bright_cols[col] {
+            BRIGHT_STRIPS
+        } else {
+            1.0
+        };
+        let strips = (bm * base * (AXIS_ANGLE / beta).max(1.0))
+            .ceil()
+            .clamp(1.0, 256.0) as usize;
+        let d = dphi / strips as f64;
+        for s in 0..strips {
+            let phi = phi0 + d * (s as f64 + 0.5);
+            let (sp, cp) = phi.sin_cos();
+            // Along the meridian the face coordinates are tan(theta) (cos phi, sin phi) on +Y
+            // and tan(pi - theta) (cos phi, -sin phi) on -Y: a ray from the face's centre.
+            let (a, b) = if face == 2 { (cp, sp) } else { (cp, -sp) };
+            let (mut x, mut y) = (centre_cell(n, a), centre_cell(n, b));
+            let (mut rx, mut ry) = (cell_exit(n, x, a), cell_exit(n, y, b));
+            let (drx, dry) = (2.0 / n as f64 / a.abs(), 2.0 / n as f64 / b.abs());
+            let (sx, sy) = (if a >= 0.0 { 1 } else { -1 }, if b >= 0.0 { 1 } else { -1 });
+            // m: pixel rows from the pole; zeta: |cos theta| where the current piece starts.
+            let (mut m, mut zeta) = (0usize, 1.0f64);
+            let mut run = Run {
+                k: (y as usize) * n + x as usize,
+                sum: [0.0; 8],
+            };
+            loop {
+                let rr = rows.tan[m + 1];
+                let r = rx.min(ry).min(rr);
+                let z1 = if r == rr {
+                    rows.cos[m + 1]
+                } else {
+                    1.0 / (1.0 + r * r).sqrt()
+                };
+                let row = if face == 2 { m } else { h - 1 - m };
+                run.add(
+                    g,
+                    (y as usize) * n + x as usize,
+                    row * w + col,
+                    d * (zeta - z1),
+                );
+                zeta = z1;
+                if rr == r {
+                    m += 1;
+                }
+                if rx == r {
+                    x += sx;
+                    if x < 0 || x >= n as i64 {
+                        break;
+                    }
+                    rx += drx;
+                }
+                if ry == r {
+                    y += sy;
+                    if y < 0 || y >= n as i64 {
+                        break;
+                    }
+                    ry += dry;
+                }
+            }
+            run.flush(g);
+        }
+    }
+}
+
+/// The side face `face` (0: +X, 1: -X, 4: +Z, 5: -Z) of a cube `n` wide.
+fn gather_side(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
+    let (w, h) = (g.env.width, g.env.height);
     let centre = match face {
         0 => 0.0,
         1 => PI,
         4 => 0.5 * PI,
-        5 => -0.5 * PI,
-        _ => return true,
+        _ => -0.5 * PI,
     };
-    let mid = 0.5 * (p0 + p1);
-    let diff = (mid - centre + PI).rem_euclid(2.0 * PI) - PI;
-    diff.abs() <= FRAC_PI_4 + 0.5 * (p1 - p0) + MARGIN
-}
-
-/// `(cos, sin)` of every sub-column's azimuth for one split count, as two arrays.
-struct SubColumns {
-    cos: Vec<f32>,
-    sin: Vec<f32>,
-}
-
-/// How the source is cut into sub-cells for a cube `n` wide.
-struct Grid<'a> {
-    env: &'a Environment,
-    bright: &'a BrightSet,
-    n: usize,
-    split_v: usize,
-    split_u: &'a [usize],
-    phis: &'a BTreeMap<usize, SubColumns>,
-}
-
-impl Grid<'_> {
-    /// Per texel of `face`: the ordinary sub-cells' RGB energy and weight in lanes 0..3 and 6
-    /// (the bright ones, 3..5 and 7, are added afterwards).
-    fn accumulate_face(&self, face: usize) -> Vec<[f64; 8]> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { self.accumulate_face_avx2(face) };
+    // Azimuth relative to the face's centre, in (-pi, pi].
+    let rel = |phi: f64| (phi - centre + PI).rem_euclid(2.0 * PI) - PI;
+    // Cuts in relative azimuth: the texel columns' meridians (sc = -tan phi'), then every
+    // pixel column boundary inside the face, in increasing order.
+    let mut cuts: Vec<f64> = (0..=n)
+        .map(|k| -(2.0 * k as f64 / n as f64 - 1.0).atan())
+        .collect();
+    cuts[0] = FRAC_PI_4;
+    cuts[n] = -FRAC_PI_4;
+    cuts.extend(
+        (0..w)
+            .map(|c| rel(equirect::col_phi(w, c).0))
+            .filter(|p| p.abs() < FRAC_PI_4),
+    );
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+    let limit = 2.0 / n as f64 / STRIPS_PER_TEXEL;
+    let strip_width = limit.min(2.0 * PI / w as f64 / STRIPS_PER_TEXEL);
+    let band = PI / h as f64;
+    for pair in cuts.windows(2) {
+        let (p0, p1) = (pair[0], pair[1]);
+        if p1 <= p0 {
+            continue;
         }
-        self.accumulate_face_portable(face)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn accumulate_face_avx2(&self, face: usize) -> Vec<[f64; 8]> {
-        self.accumulate_face_portable(face)
-    }
-
-    #[inline(always)]
-    fn accumulate_face_portable(&self, face: usize) -> Vec<[f64; 8]> {
-        let (env, n) = (self.env, self.n);
-        let (w, h) = (env.width, env.height);
-        let dtheta = PI / h as f64;
-        // Written before it is read (a zeroed allocation would fault each page twice).
-        let mut acc = Vec::with_capacity(n * n);
-        acc.resize(n * n, [0.0f64; 8]);
-        // Texel index of every sub-column of one sub-row (u32::MAX: another face).
-        let mut texel = Vec::new();
-        // The columns that can touch the face, as contiguous runs `[c0, c1)`.
-        let mut runs: Vec<(usize, usize)> = Vec::new();
-        for col in (0..w).filter(|&c| col_may_touch(face, equirect::col_phi(w, c))) {
-            match runs.last_mut() {
-                Some((_, c1)) if *c1 == col => *c1 += 1,
-                _ => runs.push((col, col + 1)),
+        let mid = 0.5 * (p0 + p1);
+        let u = ((centre + mid) / (2.0 * PI) + 0.5).rem_euclid(1.0);
+        let col = ((u * w as f64) as usize).min(w - 1);
+        let x = cube::coord_to_texel(n, -(mid.tan()) as f32);
+        let bm = if g.bright_cols[col] {
+            BRIGHT_STRIPS
+        } else {
+            1.0
+        };
+        let strips = (bm * (p1 - p0) / strip_width).ceil().max(1.0) as usize;
+        let d = (p1 - p0) / strips as f64;
+        for s in 0..strips {
+            let c = (p0 + d * (s as f64 + 0.5)).cos();
+            let inv_c = 1.0 / c;
+            // tc = -cot(theta) / cos(phi'): -1 on the face's top edge, 1 on its bottom.
+            let z_at = |tc: f64| -tc * c / (1.0 + tc * tc * c * c).sqrt();
+            let top = 1.0f64.atan2(c);
+            let mut j = ((top / band) as usize).min(h - 1);
+            while j < h && -rows.cot[j + 1] * inv_c <= -1.0 {
+                j += 1;
             }
-        }
-        for row in 0..h {
-            let (t0, t1) = equirect::row_theta(h, row);
-            if !row_may_touch(face, (t0, t1)) {
-                continue;
+            while j > 0 && -rows.cot[j] * inv_c > -1.0 {
+                j -= 1;
             }
-            let su = self.split_u[row];
-            let table = &self.phis[&su];
-            let dphi = 2.0 * PI / (w * su) as f64;
-            let sv = self.split_v;
-            // Each sub-row's centre (sin, cos) and its sub-cells' solid angle.
-            let sub_rows: Vec<(f32, f32, f64)> = (0..sv)
-                .map(|a| {
-                    let ta = t0 + dtheta * a as f64 / sv as f64;
-                    let tb = t0 + dtheta * (a + 1) as f64 / sv as f64;
-                    let (st, ct) = (0.5 * (ta + tb)).sin_cos();
-                    (st as f32, ct as f32, dphi * (ta.cos() - tb.cos()))
-                })
-                .collect();
-            for &(c0, c1) in &runs {
-                let (k0, k1) = (c0 * su, c1 * su);
-                let len = k1 - k0;
-                // Sub-row a's texels at texel[a * len..(a + 1) * len].
-                texel.resize(sv * len, 0u32);
-                let (cos, sin) = (&table.cos[k0..k1], &table.sin[k0..k1]);
-                for (out, &(st, ct, _)) in texel.chunks_mut(len).zip(&sub_rows) {
-                    for ((t, &cp), &sp) in out.iter_mut().zip(cos).zip(sin) {
-                        let (f, sc, tc) = cube::dir_to_face_lanes(st * cp, ct, st * sp);
-                        let k = cube::coord_to_texel_lanes(n, tc) * n as u32
-                            + cube::coord_to_texel_lanes(n, sc);
-                        *t = if f as usize == face { k } else { u32::MAX };
+            let (mut y, mut z) = (0usize, z_at(-1.0));
+            let mut run = Run {
+                k: x,
+                sum: [0.0; 8],
+            };
+            loop {
+                let ty = 2.0 * (y + 1) as f64 / n as f64 - 1.0;
+                let tr = -rows.cot[j + 1] * inv_c;
+                let t = ty.min(tr);
+                let z1 = if t == tr { rows.cos[j + 1] } else { z_at(t) };
+                run.add(g, y * n + x, j * w + col, d * (z - z1));
+                z = z1;
+                if tr == t {
+                    j += 1;
+                }
+                if ty == t {
+                    y += 1;
+                    if y == n {
+                        break;
                     }
                 }
-                for col in c0..c1 {
-                    let i = row * w + col;
-                    if self.bright.mask[i] {
-                        continue; // split finer below
-                    }
-                    // Consecutive sub-cells of one pixel in one texel are added as one.
-                    let p = env.pixels[i];
-                    let mut add = |k: u32, om: f64| {
-                        if k != u32::MAX {
-                            let t = &mut acc[k as usize];
-                            for c in 0..3 {
-                                t[c] += om * p[c] as f64;
-                            }
-                            t[6] += om;
-                        }
-                    };
-                    let j0 = col * su - k0;
-                    let (mut run, mut om) = (texel[j0], 0.0f64);
-                    for (a, &(_, _, oa)) in sub_rows.iter().enumerate() {
-                        for &k in &texel[a * len + j0..a * len + j0 + su] {
-                            if k == run {
-                                om += oa;
-                            } else {
-                                add(run, om);
-                                (run, om) = (k, oa);
-                            }
-                        }
-                    }
-                    add(run, om);
-                }
             }
+            run.flush(g);
         }
-        acc
     }
 }
 
 /// Resamples `env` onto a cube with faces `size` wide.
 pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
     let (w, h, n) = (env.width, env.height, size);
-    // Sub-cells at most a third of the narrowest texel (at a face corner, ~(2/n)/3 rad);
-    // two thirds when the source has more pixels than the cube has texels (a 4k or 8k input
-    // on a 512 cube), where every texel already averages several pixels. Where the cube is
-    // as fine as the source or finer, the coarser split raised the `high` preset's error
-    // on interior.exr from 0.20 % to 0.33 % (docs/peers.md), so it keeps the fine one.
-    let coarse_source = w > 4 * n;
-    let target = 2.0 / (3.0 * n as f64) / if coarse_source { 1.5 } else { 3.0 };
-    let dtheta = PI / h as f64;
-    let split_v = ((dtheta / target).ceil() as usize).clamp(1, MAX_SPLIT);
-    let split_u: Vec<usize> = (0..h)
-        .map(|row| {
-            let (t0, t1) = equirect::row_theta(h, row);
-            let widest = if t0 < 0.5 * PI && t1 > 0.5 * PI {
-                1.0
-            } else {
-                t0.sin().max(t1.sin())
-            };
-            ((2.0 * PI / w as f64 * widest / target).ceil() as usize).clamp(1, MAX_SPLIT)
-        })
-        .collect();
-    // (cos, sin) of every sub-column azimuth, for each split count in use.
-    let mut phis: BTreeMap<usize, SubColumns> = BTreeMap::new();
-    for &s in &split_u {
-        phis.entry(s).or_insert_with(|| {
-            let (cos, sin) = (0..w * s)
-                .map(|k| {
-                    let phi = 2.0 * PI * ((k as f64 + 0.5) / (w * s) as f64 - 0.5);
-                    let (sp, cp) = phi.sin_cos();
-                    (cp as f32, sp as f32)
-                })
-                .unzip();
-            SubColumns { cos, sin }
-        });
+    let rows = RowBounds::new(h);
+    let mut bright_cols = vec![false; w];
+    for (i, _) in bright.mask.iter().enumerate().filter(|(_, b)| **b) {
+        bright_cols[i % w] = true;
     }
-    let grid = Grid {
-        env,
-        bright,
-        n,
-        split_v,
-        split_u: &split_u,
-        phis: &phis,
-    };
     let faces: Vec<Vec<[f64; 8]>> = (0..FACES)
         .into_par_iter()
-        .map(|face| grid.accumulate_face(face))
-        .collect();
-
-    // The bright pixels, each split four times finer (they are few), so the texels a sun
-    // covers receive close to their exact solid angle.
-    let mut faces = faces;
-    let mut fine = (4 * split_v).min(64);
-    // A bright set of many pixels (a window, an overexposed sky) is split less finely.
-    while fine > split_v && bright.pixels.len() * fine * fine > 1 << 24 {
-        fine -= 1;
-    }
-    for (b, p) in bright.pixels.iter().enumerate() {
-        let cells = bright.subcells_of(b, w, h, fine);
-        for (sub, om) in cells {
-            let (f, sc, tc) = cube::dir_to_face(sub);
-            let t = &mut faces[f][cube::coord_to_texel(n, tc) * n + cube::coord_to_texel(n, sc)];
-            for c in 0..3 {
-                t[3 + c] += om as f64 * p.radiance[c] as f64;
+        .map(|face| {
+            let mut acc = Vec::with_capacity(n * n);
+            acc.resize(n * n, [0.0f64; 8]);
+            let mut g = Gather {
+                env,
+                bright,
+                bright_cols: &bright_cols,
+                acc,
+            };
+            if face == 2 || face == 3 {
+                gather_polar(&mut g, &rows, n, face);
+            } else {
+                gather_side(&mut g, &rows, n, face);
             }
-            t[7] += om as f64;
-        }
-    }
-
-    let face_omega = cube::face_solid_angles(n);
-    // Per texel (skybox, dim), in parallel, written in place.
+            g.acc
+        })
+        .collect();
+    // Per texel (skybox, dim), in parallel, written in place: the gathered radiance over the
+    // solid angle gathered, so a constant comes back exactly.
     let mut sky = vec![[0.0f32; 3]; FACES * n * n];
     let mut dim = vec![[0.0f32; 3]; FACES * n * n];
     sky.par_iter_mut()
@@ -258,21 +341,13 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         .for_each(|(idx, (sky, dim))| {
             let (face, k) = (idx / (n * n), idx % (n * n));
             let t = &faces[face][k];
-            (*sky, *dim) = if t[6] + t[7] > 0.0 {
-                // The bright sub-cells are fine, so their weight measures the share f of the
-                // texel the bright pixels cover; the dim sub-cells give the mean radiance of
-                // the rest. Texel = (1 - f) dim mean + bright energy / exact solid angle:
-                // exact for a constant source, exact in the bright set's energy, and never
-                // above the brightest pixel it holds.
-                let omega = face_omega[k].max(t[7]);
-                let f = t[7] / omega;
-                let dim_mean = |c: usize| if t[6] > 0.0 { t[c] / t[6] } else { 0.0 };
+            (*sky, *dim) = if t[6] > 0.0 {
                 (
-                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32),
-                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32),
+                    [0, 1, 2].map(|c| (t[c] / t[6]) as f32),
+                    [0, 1, 2].map(|c| (t[3 + c] / t[6]) as f32),
                 )
             } else {
-                // The source is coarser than the sub-cell cap: take the pixel under the centre.
+                // No piece landed here (not reached in practice): the pixel under the centre.
                 let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
                 let (col, row) = equirect::dir_to_pixel(w, h, d);
                 let i = row * w + col;

@@ -1,0 +1,127 @@
+//! The lat-long -> cube resample against a brute force that shares none of its code: each
+//! texel's area average taken from a fine grid of points on the texel, weighted by the
+//! cube's area element, each point reading the source pixel it falls in.
+
+use iblbake::bright::{self, BrightSet};
+use iblbake::cube::{self, Cube};
+use iblbake::products::skybox;
+use iblbake::{equirect, Environment};
+
+/// The area average of `env` over texel `(col, row)` of `face` (`n` wide) from `k x k`
+/// points.
+fn brute_force_texel(env: &Environment, n: usize, face: usize, col: usize, row: usize) -> [f64; 3] {
+    // The brute force's own error falls as 1/k; at 256 it is settled to the third digit
+    // on these cases (256 and 512 agree).
+    let k = 256;
+    let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
+    for a in 0..k {
+        for b in 0..k {
+            let s = 2.0 * (col as f64 + (b as f64 + 0.5) / k as f64) / n as f64 - 1.0;
+            let t = 2.0 * (row as f64 + (a as f64 + 0.5) / k as f64) / n as f64 - 1.0;
+            let w = (1.0 + s * s + t * t).powf(-1.5);
+            let d = cube::face_point(face, s as f32, t as f32)
+                .as_dvec3()
+                .normalize();
+            let (c, r) = equirect::dir_to_pixel(env.width, env.height, d);
+            let p = env.pixels[r * env.width + c];
+            for ch in 0..3 {
+                sum[ch] += w * p[ch] as f64;
+            }
+            weight += w;
+        }
+    }
+    sum.map(|v| v / weight)
+}
+
+/// A checkerboard of single pixels (contrast 10:1) with a colour ramp: every pixel edge is
+/// an edge in the source.
+fn checker(w: usize, h: usize) -> Environment {
+    let mut env = Environment::from_fn(w, h, |_| [0.0; 3]);
+    for r in 0..h {
+        for c in 0..w {
+            let v = if (r + c) % 2 == 0 { 1.0 } else { 0.1 };
+            env.pixels[r * w + c] = [v, v * (0.5 + 0.5 * c as f32 / w as f32), v * 0.25];
+        }
+    }
+    env
+}
+
+/// Per-texel relative RMS and largest relative error (red channel) of `cube` against the
+/// brute force, over a fixed sample of 150 texels of all six faces.
+fn errors(env: &Environment, cube: &Cube) -> (f64, f64) {
+    let n = cube.size;
+    let (mut se, mut worst, mut count) = (0.0f64, 0.0f64, 0usize);
+    let total = 6 * n * n;
+    for i in (0..150).map(|j| (j * 7919) % total) {
+        let (face, k) = (i / (n * n), i % (n * n));
+        let want = brute_force_texel(env, n, face, k % n, k / n)[0];
+        let e = (cube.data[i][0] as f64 - want) / want;
+        se += e * e;
+        worst = worst.max(e.abs());
+        count += 1;
+    }
+    ((se / count as f64).sqrt(), worst)
+}
+
+#[test]
+fn resample_of_a_pixel_checkerboard_is_its_area_average_on_every_face() {
+    // Pixels as wide as the texels (the 1k-on-256 case), then four times finer. A 10:1
+    // checker of single pixels is the hardest input for an overlap: every pixel edge is an
+    // edge of the image. What is left is where a texel row's curve crosses a pixel row
+    // inside one strip, largest at the side faces' corners.
+    for (w, h, n, rms_max, worst_max) in [(128, 64, 32, 0.02, 0.15), (256, 128, 16, 0.01, 0.05)] {
+        let env = checker(w, h);
+        let r = skybox::resample(&env, &BrightSet::none(&env), n);
+        let (rms, worst) = errors(&env, &r.skybox);
+        eprintln!("{w}x{h} on {n}: relative error RMS {rms:.5}, largest {worst:.4}");
+        assert!(
+            rms < rms_max && worst < worst_max,
+            "{w}x{h} on {n}: RMS {rms}, largest {worst}"
+        );
+        assert_eq!(r.dim, r.skybox, "no bright set: the dim cube is the skybox");
+    }
+}
+
+#[test]
+fn resample_keeps_a_one_pixel_sun_energy_and_leaves_it_out_of_the_dim_cube() {
+    let (w, h, n) = (256, 128, 32);
+    let mut env = Environment::from_fn(w, h, |_| [0.5; 3]);
+    let sun = 40 * w + 77;
+    env.pixels[sun] = [1e5; 3];
+    let bright = BrightSet::select(&env, 50.0, bright::DEFAULT_MAX);
+    assert_eq!(bright.pixels.len(), 1);
+    let r = skybox::resample(&env, &bright, n);
+    let omega = cube::face_solid_angles(n);
+    let energy = |c: &Cube| -> f64 {
+        (0..c.data.len())
+            .map(|i| c.data[i][0] as f64 * omega[i % (n * n)])
+            .sum()
+    };
+    let pixel = equirect::pixel_solid_angle(w, h, 40);
+    let total = 0.5 * (4.0 * std::f64::consts::PI - pixel) + 1e5 * pixel;
+    let e = energy(&r.skybox);
+    assert!(
+        (e / total - 1.0).abs() < 1e-4,
+        "skybox energy {e} vs {total}"
+    );
+    let dim = energy(&r.dim);
+    let dim_total = 0.5 * (4.0 * std::f64::consts::PI - pixel);
+    assert!(
+        (dim / dim_total - 1.0).abs() < 1e-4,
+        "dim energy {dim} vs {dim_total}"
+    );
+    // The sun's texels, each against the brute force.
+    let worst = r
+        .skybox
+        .data
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t[0] > 1.0)
+        .map(|(i, t)| {
+            let (face, k) = (i / (n * n), i % (n * n));
+            let want = brute_force_texel(&env, n, face, k % n, k / n)[0];
+            ((t[0] as f64 - want) / want).abs()
+        })
+        .fold(0.0f64, f64::max);
+    assert!(worst < 0.01, "sun texel off by {worst}");
+}
