@@ -1,6 +1,8 @@
 //! The lat-long -> cube resample against a brute force that shares none of its code: each
 //! texel's area average taken from a fine grid of points on the texel, weighted by the
-//! cube's area element, each point reading the source pixel it falls in.
+//! cube's area element, each point reading the source pixel it falls in. Exact overlaps are
+//! held to it texel by texel; the splat (sources more than four pixels a texel) to what it
+//! promises, a sun's energy.
 
 use iblbake::bright::{self, BrightSet};
 use iblbake::cube::{self, Cube};
@@ -8,11 +10,12 @@ use iblbake::products::skybox;
 use iblbake::{equirect, Environment};
 
 /// The area average of `env` over texel `(col, row)` of `face` (`n` wide) from `k x k`
-/// points.
-fn brute_force_texel(env: &Environment, n: usize, face: usize, col: usize, row: usize) -> [f64; 3] {
-    // The brute force's own error falls as 1/k; at 256 it is settled to the third digit
-    // on these cases (256 and 512 agree).
-    let k = 256;
+/// points. Its own error falls as 1/k.
+fn brute_force_texel(
+    env: &Environment,
+    (n, face, col, row): (usize, usize, usize, usize),
+    k: usize,
+) -> [f64; 3] {
     let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
     for a in 0..k {
         for b in 0..k {
@@ -54,7 +57,9 @@ fn errors(env: &Environment, cube: &Cube) -> (f64, f64) {
     let total = 6 * n * n;
     for i in (0..150).map(|j| (j * 7919) % total) {
         let (face, k) = (i / (n * n), i % (n * n));
-        let want = brute_force_texel(env, n, face, k % n, k / n)[0];
+        // At 256 points a side the checker's texels are settled to the third digit (256 and
+        // 512 agree).
+        let want = brute_force_texel(env, (n, face, k % n, k / n), 256)[0];
         let e = (cube.data[i][0] as f64 - want) / want;
         se += e * e;
         worst = worst.max(e.abs());
@@ -65,11 +70,12 @@ fn errors(env: &Environment, cube: &Cube) -> (f64, f64) {
 
 #[test]
 fn resample_of_a_pixel_checkerboard_is_its_area_average_on_every_face() {
-    // Pixels as wide as the texels (the 1k-on-256 case), then four times finer. A 10:1
-    // checker of single pixels is the hardest input for an overlap: every pixel edge is an
-    // edge of the image. What is left is where a texel row's curve crosses a pixel row
-    // inside one strip, largest at the side faces' corners.
-    for (w, h, n, rms_max, worst_max) in [(128, 64, 32, 0.02, 0.15), (256, 128, 16, 0.01, 0.05)] {
+    // A 10:1 checker of single pixels is the hardest input for an overlap: every pixel edge
+    // is an edge of the image. Pixels as wide as the texels (the 1k-on-256 case) and twice
+    // as wide, both resampled by exact overlaps: what is left is where a texel row's curve
+    // crosses a pixel row inside one strip, largest at the side faces' corners.
+    for (w, h, n, rms_max, worst_max) in [(128, 64, 32, 0.02, 0.15), (64, 32, 32, 0.02, 0.15)] {
+        assert!(!skybox::splats(w, n));
         let env = checker(w, h);
         let r = skybox::resample(&env, &BrightSet::none(&env), n);
         let (rms, worst) = errors(&env, &r.skybox);
@@ -82,46 +88,64 @@ fn resample_of_a_pixel_checkerboard_is_its_area_average_on_every_face() {
     }
 }
 
-#[test]
-fn resample_keeps_a_one_pixel_sun_energy_and_leaves_it_out_of_the_dim_cube() {
-    let (w, h, n) = (256, 128, 32);
+/// A soft sky of 0.5 with a one-pixel sun of 1e5, its bright set, and the sky's and the
+/// sun's energy.
+fn one_pixel_sun(w: usize, h: usize) -> (Environment, BrightSet, f64, f64) {
     let mut env = Environment::from_fn(w, h, |_| [0.5; 3]);
-    let sun = 40 * w + 77;
-    env.pixels[sun] = [1e5; 3];
+    let row = h * 5 / 16;
+    env.pixels[row * w + w * 3 / 10] = [1e5; 3];
     let bright = BrightSet::select(&env, 50.0, bright::DEFAULT_MAX);
     assert_eq!(bright.pixels.len(), 1);
-    let r = skybox::resample(&env, &bright, n);
+    let pixel = equirect::pixel_solid_angle(w, h, row);
+    (
+        env,
+        bright,
+        0.5 * (4.0 * std::f64::consts::PI - pixel),
+        1e5 * pixel,
+    )
+}
+
+/// Red-channel energy of a cube: texels times their exact solid angles.
+fn energy(c: &Cube) -> f64 {
+    let n = c.size;
     let omega = cube::face_solid_angles(n);
-    let energy = |c: &Cube| -> f64 {
-        (0..c.data.len())
-            .map(|i| c.data[i][0] as f64 * omega[i % (n * n)])
-            .sum()
-    };
-    let pixel = equirect::pixel_solid_angle(w, h, 40);
-    let total = 0.5 * (4.0 * std::f64::consts::PI - pixel) + 1e5 * pixel;
-    let e = energy(&r.skybox);
-    assert!(
-        (e / total - 1.0).abs() < 1e-4,
-        "skybox energy {e} vs {total}"
-    );
-    let dim = energy(&r.dim);
-    let dim_total = 0.5 * (4.0 * std::f64::consts::PI - pixel);
-    assert!(
-        (dim / dim_total - 1.0).abs() < 1e-4,
-        "dim energy {dim} vs {dim_total}"
-    );
-    // The sun's texels, each against the brute force.
-    let worst = r
-        .skybox
-        .data
-        .iter()
-        .enumerate()
-        .filter(|(_, t)| t[0] > 1.0)
-        .map(|(i, t)| {
-            let (face, k) = (i / (n * n), i % (n * n));
-            let want = brute_force_texel(&env, n, face, k % n, k / n)[0];
-            ((t[0] as f64 - want) / want).abs()
-        })
-        .fold(0.0f64, f64::max);
-    assert!(worst < 0.01, "sun texel off by {worst}");
+    (0..c.data.len())
+        .map(|i| c.data[i][0] as f64 * omega[i % (n * n)])
+        .sum()
+}
+
+#[test]
+fn resample_keeps_a_one_pixel_sun_energy_and_leaves_it_out_of_the_dim_cube() {
+    // Exact overlaps (128 on 32) and the splat (512 on 32).
+    for (w, h, n) in [(128, 64, 32), (512, 256, 32)] {
+        let (env, bright, sky, sun) = one_pixel_sun(w, h);
+        let r = skybox::resample(&env, &bright, n);
+        let e = energy(&r.skybox);
+        assert!(
+            (e / (sky + sun) - 1.0).abs() < 1e-4,
+            "{w}: skybox {e} vs {}",
+            sky + sun
+        );
+        let dim = energy(&r.dim);
+        assert!((dim / sky - 1.0).abs() < 1e-4, "{w}: dim {dim} vs {sky}");
+        if skybox::splats(w, n) {
+            continue;
+        }
+        // Exact overlaps share the sun among its texels as the brute force does.
+        let worst = r
+            .skybox
+            .data
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t[0] > 1.0)
+            .map(|(i, t)| {
+                let (face, k) = (i / (n * n), i % (n * n));
+                // A texel's share of a 1e5 sun needs a finer brute force: 1024 points a side
+                // (256 is still 1.3 % off here).
+                let want = brute_force_texel(&env, (n, face, k % n, k / n), 1024)[0];
+                ((t[0] as f64 - want) / want).abs()
+            })
+            .fold(0.0f64, f64::max);
+        assert!(worst < 0.01, "sun texel off by {worst}");
+    }
 }

@@ -1,4 +1,4 @@
-//! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
+//! Exact overlaps, for a source no finer than a few pixels a texel.
 //!
 //! Each texel takes the mean of the source over its area: every pixel's radiance weighted by
 //! the solid angle it shares with the texel. The overlaps are measured in thin strips of
@@ -9,29 +9,16 @@
 //! side faces it is also cut at the texel columns' meridians, so only the texel rows' curves
 //! are taken where they cross its middle. Strips are at most half a texel and half a pixel
 //! wide, thinner near a polar face's axes (where texel edges run almost along them) and in
-//! columns that hold a bright pixel. The cost is one step per crossing: linear in the
-//! source's pixels plus the cube's texels. `tests/resample.rs` holds it against a brute
-//! force.
-//!
-//! A constant source comes back exactly (a texel divides by the solid angle it gathered), a
-//! sun of a few pixels keeps its energy, and no texel exceeds the source's brightest pixel.
-//! The same pass also yields the *dim* cube: the resample without the bright set, which is
-//! what the specular and irradiance filters read (the bright pixels they add exactly).
+//! columns that hold a bright pixel. The cost is one step per crossing. A texel divides by
+//! the solid angle it gathered, so a constant comes back exactly.
 
+use super::Resampled;
 use crate::bright::BrightSet;
 use crate::cube::{self, Cube, FACES};
 use crate::equirect;
 use crate::input::Environment;
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_4, PI};
-
-/// The resampled environment, with and without its bright pixels.
-pub struct Resampled {
-    /// The environment on the cube.
-    pub skybox: Cube,
-    /// The environment on the cube with the bright set left out.
-    pub dim: Cube,
-}
 
 /// Strips per texel width: a strip is at most half a texel (and half a pixel) wide.
 const STRIPS_PER_TEXEL: f64 = 2.0;
@@ -305,7 +292,7 @@ fn gather_side(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
 }
 
 /// Resamples `env` onto a cube with faces `size` wide.
-pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
+pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
     let (w, h, n) = (env.width, env.height, size);
     let rows = RowBounds::new(h);
     let mut bright_cols = vec![false; w];
