@@ -20,6 +20,18 @@ pub fn to_half(v: f32) -> (f16, bool) {
 
 /// Appends `values` as little-endian halves to `out`; returns how many were clamped.
 pub fn extend_half(out: &mut Vec<u8>, values: &[f32]) -> u64 {
+    use ::half::slice::HalfFloatSliceExt;
+    // Nothing to clamp (a NaN fails the comparison too): the slice conversion, eight lanes
+    // at a time where the CPU has F16C, rounds as `f16::from_f32` does.
+    if values.iter().all(|v| v.abs() <= HALF_MAX) {
+        let mut halves = vec![f16::ZERO; values.len()];
+        halves.convert_from_f32_slice(values);
+        out.reserve(2 * values.len());
+        for h in halves {
+            out.extend_from_slice(&h.to_le_bytes());
+        }
+        return 0;
+    }
     let mut clamped = 0;
     for &v in values {
         let (h, c) = to_half(v);
@@ -32,6 +44,22 @@ pub fn extend_half(out: &mut Vec<u8>, values: &[f32]) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_slice_conversion_rounds_as_the_value_by_value_one() {
+        // Values in range (the fast path), with ties, subnormals and the largest half.
+        let values: Vec<f32> = (0..20_000)
+            .map(|i| (i as f32 - 10_000.0) * 0.000_123_4 * (1.0 + (i % 7) as f32))
+            .chain([65504.0, -65504.0, 1e-7, 6.1e-5, 1.0 + 1.0 / 2048.0])
+            .collect();
+        let mut fast = Vec::new();
+        assert_eq!(extend_half(&mut fast, &values), 0);
+        let slow: Vec<u8> = values
+            .iter()
+            .flat_map(|&v| to_half(v).0.to_le_bytes())
+            .collect();
+        assert_eq!(fast, slow);
+    }
 
     #[test]
     fn overflow_clamps_to_half_max_instead_of_infinity() {

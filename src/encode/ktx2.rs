@@ -7,6 +7,7 @@
 use super::{encode_level, ImageData, Precision};
 use crate::error::{Error, Result};
 use ktx2::{Format, Header, Index, LevelIndex, SupercompressionScheme};
+use rayon::prelude::*;
 
 /// The VkFormat of `channels` (2 or 4) float channels at `precision`.
 pub fn format(channels: usize, precision: Precision) -> Format {
@@ -159,22 +160,32 @@ pub fn encode(
         levels
     ];
     let mut clamped = 0;
+    // Every level encoded (and supercompressed) at once, then laid out in order.
+    let encoded: Vec<Result<(Vec<u8>, u64, u64)>> = (0..levels)
+        .into_par_iter()
+        .map(|k| {
+            let (w, h) = image.level_size(k);
+            let (raw, c) = encode_level(
+                precision,
+                image.channels,
+                (w, h, image.faces),
+                &image.levels[k],
+            )?;
+            let raw_len = raw.len() as u64;
+            let bytes = match zstd {
+                Some(level) => zstd_frame(&raw, level)?,
+                None => raw,
+            };
+            Ok((bytes, c, raw_len))
+        })
+        .collect();
+    let mut encoded = encoded.into_iter().collect::<Result<Vec<_>>>()?;
     for k in (0..levels).rev() {
         pad_to(&mut body, align);
         let start = body.len();
-        let (w, h) = image.level_size(k);
-        let (raw, c) = encode_level(
-            precision,
-            image.channels,
-            (w, h, image.faces),
-            &image.levels[k],
-        )?;
+        let (bytes, c, raw_len) = std::mem::take(&mut encoded[k]);
         clamped += c;
-        let raw_len = raw.len() as u64;
-        match zstd {
-            Some(level) => body.extend(zstd_frame(&raw, level)?),
-            None => body.extend(raw),
-        }
+        body.extend(bytes);
         index[k] = LevelIndex {
             byte_offset: (data_start + start) as u64,
             byte_length: (body.len() - start) as u64,

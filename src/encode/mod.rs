@@ -108,8 +108,9 @@ impl ImageData<'_> {
 
 /// Flattens cube levels to RGBA floats (alpha 1), as KTX2's RGBA formats store them.
 pub fn cube_levels_rgba(levels: &[crate::cube::Cube]) -> Vec<Vec<f32>> {
+    use rayon::prelude::*;
     levels
-        .iter()
+        .par_iter()
         .map(|c| {
             c.data
                 .iter()
