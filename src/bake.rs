@@ -436,6 +436,9 @@ pub struct Timings {
     pub lut_ms: f64,
     /// Encoding every file (KTX2/KTX1/EXR, zstd, BC6H, reorienting for a profile).
     pub encode_ms: f64,
+    /// The whole in-memory bake, from `prepare` to the last product (the steps above but
+    /// `encode_ms`, overlapping where they run at once).
+    pub bake_ms: f64,
 }
 
 /// Everything a bake computed, before encoding.
@@ -658,6 +661,7 @@ pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
         let prepare_ms = ms(t);
         let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts)?;
         baked.timings.prepare_ms = prepare_ms;
+        baked.timings.bake_ms = ms(t);
         baked.sun = prepared.sun;
         baked.sun_not_found = prepared.sun_not_found;
         baked.rotate_deg = prepared.rotate_deg;
@@ -896,8 +900,8 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
             (c, ms(t))
         })
     };
+    let (mut specular, mut specular_reports, mut sheen) = (None, Vec::new(), None);
     let filtered = || {
-        let mut out = (None, Vec::new(), None, 0.0, 0.0);
         if p.contains(Products::SPECULAR) || p.contains(Products::SHEEN) {
             let (sky, dim, bright) = (
                 skybox.as_ref().expect("cube made"),
@@ -915,20 +919,17 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
                 let t = Instant::now();
                 let (plan, chain, reports) =
                     filter_chain(Lobe::Ggx, opts.specular_plan(), &src, opts);
-                (out.0, out.1, out.3) = (Some((plan, chain)), reports, ms(t));
+                (specular, specular_reports) = (Some((plan, chain)), reports);
+                timings.specular_ms = ms(t);
             }
             if p.contains(Products::SHEEN) {
                 let t = Instant::now();
-                out.2 = Some(filter_chain(Lobe::Charlie, opts.sheen_plan(), &src, opts));
-                out.4 = ms(t);
+                sheen = Some(filter_chain(Lobe::Charlie, opts.sheen_plan(), &src, opts));
+                timings.sheen_ms = ms(t);
             }
         }
-        out
     };
-    let ((specular, specular_reports, sheen, specular_ms, sheen_ms), irr) =
-        rayon::join(filtered, irradiance);
-    timings.specular_ms = specular_ms;
-    timings.sheen_ms = sheen_ms;
+    let ((), irr) = rayon::join(filtered, irradiance);
     let irradiance = irr.map(|(c, t)| {
         timings.irradiance_ms = t;
         c

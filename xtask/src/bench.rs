@@ -426,7 +426,7 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
     .env;
     let _ = writeln!(
         md,
-        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. `load` is the rest of the wall time: reading, decoding and validating the EXR, and writing the files. Peak memory is the CLI process's own high-water resident set (`VmHWM`), against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
+        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. The steps are bake.json's `timings_ms`: `load + write` is the wall time outside the in-memory bake (`bake_ms`): reading, decoding and validating the EXR, encoding and writing the files; `other` is the bake's time beside the resample and the specular chain (bright set, irradiance and the LUT where they outlast what they run beside). SH9 runs beside the resample and the filters, so its time is not on top of theirs. Peak memory is the CLI process's own high-water resident set (`VmHWM`), against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms (beside) | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
     );
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
     for k in [1usize, 2, 4, 8] {
@@ -459,17 +459,14 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
             .map_err(|e| e.to_string())?;
             let t = &j["timings_ms"];
             let get = |k: &str| t[k].as_f64().unwrap_or(0.0);
-            let all: f64 = t
-                .as_object()
-                .map(|o| o.values().filter_map(|v| v.as_f64()).sum())
-                .unwrap_or(0.0);
+            let bake = get("bake_ms");
             secs.push(s);
             steps.push([
                 get("resample_ms"),
                 get("specular_ms"),
                 get("sh9_ms"),
-                all - get("resample_ms") - get("specular_ms") - get("sh9_ms"),
-                1e3 * s - all,
+                bake - get("resample_ms") - get("specular_ms"),
+                1e3 * s - bake,
             ]);
         }
         // The run with the median wall time gives the step times.
