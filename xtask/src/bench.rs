@@ -116,6 +116,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
+    lut_alone(&mut md, runs, &out)?;
     presets(&mut md, runs, &out)?;
     sizes(&mut md, runs.min(3), &out)?;
     profiles(&mut md, runs, &out)?;
@@ -485,6 +486,37 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
         );
         let _ = std::fs::remove_file(&path);
     }
+    Ok(())
+}
+
+/// The BRDF LUT baked alone (`--products brdf_lut`): in a full bake it runs beside the
+/// resample and the filters, so its time there includes their share of the cores.
+fn lut_alone(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
+    let input = root().join("fixtures/sunrise.exr");
+    let opts = Options {
+        products: iblbake::Products::BRDF_LUT,
+        ..Options::default()
+    };
+    let mut ms = Vec::new();
+    for _ in 0..runs {
+        let res = Bake::new(&input)
+            .out_dir(out)
+            .options(opts.clone())
+            .force(true)
+            .run()
+            .map_err(|e| e.to_string())?;
+        let m = res.manifest.as_ref().ok_or("a forced bake has a manifest")?;
+        ms.push(m.timings_ms.lut_ms);
+    }
+    let (lo, hi) = (
+        ms.iter().cloned().fold(f64::INFINITY, f64::min),
+        ms.iter().cloned().fold(0.0, f64::max),
+    );
+    let _ = writeln!(
+        md,
+        "\nThe 128x128 BRDF LUT baked alone (`--products brdf_lut`, the deterministic quadrature; in the full bake above it runs beside the resample and the filters and shares the cores with them): median {:.1} ms, min {lo:.1}, max {hi:.1} over {runs} runs.",
+        median(ms)
+    );
     Ok(())
 }
 
