@@ -505,7 +505,10 @@ fn lut_alone(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), 
             .force(true)
             .run()
             .map_err(|e| e.to_string())?;
-        let m = res.manifest.as_ref().ok_or("a forced bake has a manifest")?;
+        let m = res
+            .manifest
+            .as_ref()
+            .ok_or("a forced bake has a manifest")?;
         ms.push(m.timings_ms.lut_ms);
     }
     let (lo, hi) = (

@@ -12,8 +12,10 @@
 //! filters read (the bright pixels they add exactly).
 
 use crate::bright::BrightSet;
-use crate::cube::Cube;
+use crate::cube::{self, Cube, Rgb, FACES};
+use crate::equirect;
 use crate::input::Environment;
+use rayon::prelude::*;
 
 mod splat;
 mod strips;
@@ -38,5 +40,42 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
         splat::resample(env, bright, size)
     } else {
         strips::resample(env, bright, size)
+    }
+}
+
+/// The skybox and dim cubes from each face's per-texel sums (`faces[face][texel]`), texel
+/// by texel in parallel: `texel` gives (skybox, dim) from a texel's sums and index within
+/// its face, or `None` where nothing reached it; such a texel takes the pixel under its
+/// centre.
+fn finish(
+    env: &Environment,
+    bright: &BrightSet,
+    n: usize,
+    faces: &[Vec<[f64; 8]>],
+    texel: impl Fn(&[f64; 8], usize) -> Option<(Rgb, Rgb)> + Sync,
+) -> Resampled {
+    let (w, h) = (env.width, env.height);
+    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
+    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
+    sky.par_iter_mut()
+        .zip(dim.par_iter_mut())
+        .enumerate()
+        .for_each(|(idx, (sky, dim))| {
+            let (face, k) = (idx / (n * n), idx % (n * n));
+            (*sky, *dim) = texel(&faces[face][k], k).unwrap_or_else(|| {
+                let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
+                let (col, row) = equirect::dir_to_pixel(w, h, d);
+                let i = row * w + col;
+                let dim = if bright.mask[i] {
+                    [0.0; 3]
+                } else {
+                    env.pixels[i]
+                };
+                (env.pixels[i], dim)
+            });
+        });
+    Resampled {
+        skybox: Cube { size: n, data: sky },
+        dim: Cube { size: n, data: dim },
     }
 }

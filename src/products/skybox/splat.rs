@@ -11,7 +11,7 @@
 
 use super::Resampled;
 use crate::bright::BrightSet;
-use crate::cube::{self, Cube, FACES};
+use crate::cube::{self, FACES};
 use crate::equirect;
 use crate::input::Environment;
 use rayon::prelude::*;
@@ -235,41 +235,20 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
     }
 
     let face_omega = cube::face_solid_angles(n);
-    // Per texel (skybox, dim), in parallel, written in place.
-    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
-    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
-    sky.par_iter_mut()
-        .zip(dim.par_iter_mut())
-        .enumerate()
-        .for_each(|(idx, (sky, dim))| {
-            let (face, k) = (idx / (n * n), idx % (n * n));
-            let t = &faces[face][k];
-            (*sky, *dim) = if t[6] + t[7] > 0.0 {
-                // The bright sub-cells are fine, so their weight measures the share f of the
-                // texel the bright pixels cover; the dim sub-cells give the mean radiance of
-                // the rest. Texel = (1 - f) dim mean + bright energy / exact solid angle:
-                // exact for a constant source, exact in the bright set's energy, and never
-                // above the brightest pixel it holds.
-                let omega = face_omega[k].max(t[7]);
-                let f = t[7] / omega;
-                let dim_mean = |c: usize| if t[6] > 0.0 { t[c] / t[6] } else { 0.0 };
-                (
-                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32),
-                    [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32),
-                )
-            } else {
-                // The source is coarser than the sub-cell cap: take the pixel under the centre.
-                let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
-                let (col, row) = equirect::dir_to_pixel(w, h, d);
-                let i = row * w + col;
-                let dim = if bright.mask[i] {
-                    [0.0; 3]
-                } else {
-                    env.pixels[i]
-                };
-                (env.pixels[i], dim)
-            };
-        });
-    let (skybox, dim) = (Cube { size: n, data: sky }, Cube { size: n, data: dim });
-    Resampled { skybox, dim }
+    super::finish(env, bright, n, &faces, |t, k| {
+        // The bright sub-cells are fine, so their weight measures the share f of the texel
+        // the bright pixels cover; the dim sub-cells give the mean radiance of the rest.
+        // Texel = (1 - f) dim mean + bright energy / exact solid angle: exact for a
+        // constant source, exact in the bright set's energy, and never above the brightest
+        // pixel it holds. (A texel no sub-cell reached takes the pixel under its centre.)
+        (t[6] + t[7] > 0.0).then(|| {
+            let omega = face_omega[k].max(t[7]);
+            let f = t[7] / omega;
+            let dim_mean = |c: usize| if t[6] > 0.0 { t[c] / t[6] } else { 0.0 };
+            (
+                [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c) + t[3 + c] / omega) as f32),
+                [0, 1, 2].map(|c| ((1.0 - f) * dim_mean(c)) as f32),
+            )
+        })
+    })
 }

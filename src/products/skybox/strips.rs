@@ -14,7 +14,7 @@
 
 use super::Resampled;
 use crate::bright::BrightSet;
-use crate::cube::{self, Cube, FACES};
+use crate::cube::{self, FACES};
 use crate::equirect;
 use crate::input::Environment;
 use rayon::prelude::*;
@@ -318,34 +318,14 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
             g.acc
         })
         .collect();
-    // Per texel (skybox, dim), in parallel, written in place: the gathered radiance over the
-    // solid angle gathered, so a constant comes back exactly.
-    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
-    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
-    sky.par_iter_mut()
-        .zip(dim.par_iter_mut())
-        .enumerate()
-        .for_each(|(idx, (sky, dim))| {
-            let (face, k) = (idx / (n * n), idx % (n * n));
-            let t = &faces[face][k];
-            (*sky, *dim) = if t[6] > 0.0 {
-                (
-                    [0, 1, 2].map(|c| (t[c] / t[6]) as f32),
-                    [0, 1, 2].map(|c| (t[3 + c] / t[6]) as f32),
-                )
-            } else {
-                // No piece landed here (not reached in practice): the pixel under the centre.
-                let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
-                let (col, row) = equirect::dir_to_pixel(w, h, d);
-                let i = row * w + col;
-                let dim = if bright.mask[i] {
-                    [0.0; 3]
-                } else {
-                    env.pixels[i]
-                };
-                (env.pixels[i], dim)
-            };
-        });
-    let (skybox, dim) = (Cube { size: n, data: sky }, Cube { size: n, data: dim });
-    Resampled { skybox, dim }
+    // The gathered radiance over the solid angle gathered, so a constant comes back exactly
+    // (a texel no piece reached, not met in practice, takes the pixel under its centre).
+    super::finish(env, bright, n, &faces, |t, _| {
+        (t[6] > 0.0).then(|| {
+            (
+                [0, 1, 2].map(|c| (t[c] / t[6]) as f32),
+                [0, 1, 2].map(|c| (t[3 + c] / t[6]) as f32),
+            )
+        })
+    })
 }
