@@ -1,7 +1,7 @@
 //! The lat-long -> cube resample against a brute force that shares none of its code: each
 //! texel's area average taken from a fine grid of points on the texel, weighted by the
 //! cube's area element, each point reading the source pixel it falls in. Exact overlaps are
-//! held to it texel by texel; the splat (sources more than four pixels a texel) to what it
+//! held to it texel by texel; the splat (sources finer than the cube) to what it
 //! promises, a sun's energy.
 
 use iblbake::bright::{self, BrightSet};

@@ -1,4 +1,5 @@
-//! A sub-cell splat, for a source more than four pixels a texel wide around the equator.
+//! A sub-cell splat, for a source finer than the cube (more pixels around its equator than
+//! the cube's four side faces have texels).
 //!
 //! Every source pixel is split into sub-cells no wider than two thirds of the smallest cube
 //! texel (bright-set pixels four times finer); each sub-cell's exact solid angle carries its

@@ -1,4 +1,4 @@
-//! Exact overlaps, for a source no finer than a few pixels a texel.
+//! Exact overlaps, for a source no finer than the cube around its equator.
 //!
 //! Each texel takes the mean of the source over its area: every pixel's radiance weighted by
 //! the solid angle it shares with the texel. The overlaps are measured in thin strips of
