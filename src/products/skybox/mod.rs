@@ -1,10 +1,10 @@
 //! The skybox: the lat-long source area-resampled onto a cube, with a box-filtered chain.
 //!
 //! Two ways, by how fine the source is against the cube:
-//! - [`strips`]: exact overlaps of pixels and texels, for a source with at most as many
+//! - `strips`: exact overlaps of pixels and texels, for a source with at most as many
 //!   pixels around its equator as the cube's side faces have texels (1k or 2k at the
 //!   default sizes);
-//! - [`splat`]: a sub-cell splat for finer sources (4k, 8k), where each texel averages
+//! - `splat`: a sub-cell splat for finer sources (4k, 8k), where each texel averages
 //!   many pixels and the overlaps matter less than the cost per pixel.
 //!
 //! Either way a constant source comes back exactly, a sun of a few pixels keeps its energy,
