@@ -334,7 +334,7 @@ fn tile_order(size: usize) -> Vec<usize> {
 
 /// Face width of the node grid a level's sampled part is computed on, for a lobe at `alpha`
 /// over texels `size` wide: nodes no farther apart (at a face's centre) than
-/// `1 / NODES_PER_WIDTH` of the GGX lobe's width `2 alpha` and at least [`MIN_NODES`]
+/// `1 / NODES_PER_WIDTH` of the GGX lobe's width `2 alpha` and at least `MIN_NODES`
 /// across, or `size` itself (every texel sampled) where that grid would not be at most half
 /// as fine as the level. The Charlie lobe is sampled at every texel.
 pub fn node_grid(lobe: Lobe, alpha: f64, size: usize) -> usize {
