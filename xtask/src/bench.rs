@@ -74,11 +74,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
             medians.push(m);
             let step = |i: usize| median(steps.iter().map(|s| s[i]).collect());
             let label = threads.map_or("all".to_string(), |t| t.to_string());
+            let (lo, hi) = crate::min_max(&walls);
             let _ = writeln!(
                 md,
                 "| {f} | {label} | {m:.3} | {:.3} | {:.3} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} |",
-                walls.iter().cloned().fold(f64::INFINITY, f64::min),
-                walls.iter().cloned().fold(0.0, f64::max),
+                lo,
+                hi,
                 step(0),
                 step(1),
                 step(2),
@@ -110,10 +111,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             ms.push(1e3 * secs);
         }
-        let (lo, hi) = (
-            ms.iter().cloned().fold(f64::INFINITY, f64::min),
-            ms.iter().cloned().fold(0.0, f64::max),
-        );
+        let (lo, hi) = crate::min_max(&ms);
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
     lut_alone(&mut md, runs, &out)?;
@@ -511,10 +509,7 @@ fn lut_alone(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), 
             .ok_or("a forced bake has a manifest")?;
         ms.push(m.timings_ms.lut_ms);
     }
-    let (lo, hi) = (
-        ms.iter().cloned().fold(f64::INFINITY, f64::min),
-        ms.iter().cloned().fold(0.0, f64::max),
-    );
+    let (lo, hi) = crate::min_max(&ms);
     let _ = writeln!(
         md,
         "\nThe 128x128 BRDF LUT baked alone (`--products brdf_lut`, the deterministic quadrature; in the full bake above it runs beside the resample and the filters and shares the cores with them): median {:.1} ms, min {lo:.1}, max {hi:.1} over {runs} runs.",

@@ -296,8 +296,8 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
     let (w, h, n) = (env.width, env.height, size);
     let rows = RowBounds::new(h);
     let mut bright_cols = vec![false; w];
-    for (i, _) in bright.mask.iter().enumerate().filter(|(_, b)| **b) {
-        bright_cols[i % w] = true;
+    for p in &bright.pixels {
+        bright_cols[p.col] = true;
     }
     let faces: Vec<Vec<[f64; 8]>> = (0..FACES)
         .into_par_iter()
