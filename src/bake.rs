@@ -655,22 +655,34 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
 /// sun handling ([`prepare`]).
 pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
     opts.validate()?;
-    with_threads(opts.threads, || {
-        let t = Instant::now();
-        let prepared = prepare(env, opts)?;
-        let prepare_ms = ms(t);
-        let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts)?;
-        baked.timings.prepare_ms = prepare_ms;
-        baked.timings.bake_ms = ms(t);
-        baked.sun = prepared.sun;
-        baked.sun_not_found = prepared.sun_not_found;
-        baked.rotate_deg = prepared.rotate_deg;
-        Ok(baked)
-    })
+    with_threads(opts.threads, || bake_in_pool(env, opts, None))
 }
 
-fn bake_inner(env: &Environment, opts: &Options) -> Result<Baked> {
-    let mut baked = bake_fast(env, opts)?;
+/// [`bake`] on the current pool, with the BRDF LUT already made where `lut` holds it (from
+/// [`lut_product`], which needs no environment and so can run while the input is read).
+pub(crate) fn bake_in_pool(
+    env: &Environment,
+    opts: &Options,
+    lut: Option<(Option<lut::Lut>, f64)>,
+) -> Result<Baked> {
+    let t = Instant::now();
+    let prepared = prepare(env, opts)?;
+    let prepare_ms = ms(t);
+    let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts, lut)?;
+    baked.timings.prepare_ms = prepare_ms;
+    baked.timings.bake_ms = ms(t);
+    baked.sun = prepared.sun;
+    baked.sun_not_found = prepared.sun_not_found;
+    baked.rotate_deg = prepared.rotate_deg;
+    Ok(baked)
+}
+
+fn bake_inner(
+    env: &Environment,
+    opts: &Options,
+    lut: Option<(Option<lut::Lut>, f64)>,
+) -> Result<Baked> {
+    let mut baked = bake_fast(env, opts, lut)?;
     if opts.quality == Quality::Reference {
         reference_products(env, opts, &mut baked);
     }
@@ -788,13 +800,22 @@ fn filter_chain(
     (plan, chain, reports)
 }
 
-fn bake_fast(env: &Environment, opts: &Options) -> Result<Baked> {
+fn bake_fast(
+    env: &Environment,
+    opts: &Options,
+    lut: Option<(Option<lut::Lut>, f64)>,
+) -> Result<Baked> {
     let p = opts.products_to_bake();
     // SH9 and the LUT need neither the cube nor each other: they run beside the cube's
     // products, which keeps both cores busy through the serial parts of either.
-    let (cubes, (sh, lut_out, sh9_ms, lut_ms)) = rayon::join(
+    let (cubes, ((sh, sh9_ms), (lut_out, lut_ms))) = rayon::join(
         || cube_products(env, opts, p),
-        || free_products(env, opts, p),
+        || {
+            let t = Instant::now();
+            let sh = p.contains(Products::SH9).then(|| sh9::project(env));
+            let sh9_ms = if sh.is_some() { ms(t) } else { 0.0 };
+            ((sh, sh9_ms), lut.unwrap_or_else(|| lut_product(opts)))
+        },
     );
     let CubeProducts {
         bright,
@@ -945,15 +966,9 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
     }
 }
 
-/// SH9 (from the lat-long source) and the BRDF LUT, with their times in milliseconds.
-fn free_products(
-    env: &Environment,
-    opts: &Options,
-    p: Products,
-) -> (Option<sh9::Sh9>, Option<lut::Lut>, f64, f64) {
-    let t = Instant::now();
-    let sh = p.contains(Products::SH9).then(|| sh9::project(env));
-    let sh9_ms = if sh.is_some() { ms(t) } else { 0.0 };
+/// The BRDF LUT `opts` asks for, with its time in milliseconds. It needs no environment.
+pub(crate) fn lut_product(opts: &Options) -> (Option<lut::Lut>, f64) {
+    let p = opts.products_to_bake();
     // Under the reference quality the LUT comes from quadrature alone.
     let t = Instant::now();
     let lut = (p.contains(Products::BRDF_LUT) && opts.quality != Quality::Reference).then(|| {
@@ -971,5 +986,5 @@ fn free_products(
         l
     });
     let lut_ms = if lut.is_some() { ms(t) } else { 0.0 };
-    (sh, lut, sh9_ms, lut_ms)
+    (lut, lut_ms)
 }

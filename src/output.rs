@@ -412,8 +412,17 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
             return Ok(cached_outputs(files, &m));
         }
     }
-    let loaded = input::load_hashed(input_path, opts.nonfinite, opts.input_layout, input_hash)?;
-    let baked = bake::bake(&loaded.env, opts).map_err(|e| match e {
+    // The LUT needs no environment: it is made while the input is read and decoded.
+    let (loaded, baked) = bake::with_threads(opts.threads, || {
+        let (loaded, lut) = rayon::join(
+            || input::load_hashed(input_path, opts.nonfinite, opts.input_layout, input_hash),
+            || bake::lut_product(opts),
+        );
+        let loaded = loaded?;
+        let baked = bake::bake_in_pool(&loaded.env, opts, Some(lut));
+        Ok::<_, Error>((loaded, baked))
+    })?;
+    let baked = baked.map_err(|e| match e {
         Error::NoSun { reason, .. } => Error::NoSun {
             path: input_path.to_path_buf(),
             reason,

@@ -564,8 +564,9 @@ fn run_level(
     } else {
         tile_order(size)
     };
-    // Per texel: its value, and on the estimate's subset what the estimate is made of.
-    type Texel = (Vec3, Option<SubsetTexel>);
+    // Per texel: its value, and on the estimate's subset (~1.5 % of texels, boxed so the
+    // rest stay small) what the estimate is made of.
+    type Texel = (Vec3, Option<Box<SubsetTexel>>);
     let per_texel: Vec<Texel> = {
         use rayon::prelude::*;
         texels
@@ -582,7 +583,10 @@ fn run_level(
                 let texel = |v: DVec3, bright: Vec3| v.max(DVec3::ZERO).as_vec3() + bright;
                 if let Some(p) = pilot.and_then(|p| p.get(n, i)) {
                     let value = interpolated.unwrap_or(p.full);
-                    return (texel(value, p.bright), Some(SubsetTexel { value, ..*p }));
+                    return (
+                        texel(value, p.bright),
+                        Some(Box::new(SubsetTexel { value, ..*p })),
+                    );
                 }
                 let bright = term.eval(d);
                 let subset = in_estimate_subset(i, size);
@@ -611,34 +615,49 @@ fn run_level(
                     value,
                     bright,
                 };
-                (texel(value, bright), Some(sub))
+                (texel(value, bright), Some(Box::new(sub)))
             })
             .collect()
     };
     // Back to index order (the subset is in it already).
-    let (texels, per_texel) = if subset_only {
-        (texels, per_texel)
-    } else {
-        let mut ordered: Vec<Texel> = vec![(Vec3::ZERO, None); per_texel.len()];
-        for (&i, v) in texels.iter().zip(per_texel) {
-            ordered[i] = v;
+    let mut values = vec![Vec3::ZERO; if subset_only { 0 } else { texels.len() }];
+    let mut subset: Vec<SubsetTexel> = Vec::new();
+    for (&i, (v, sub)) in texels.iter().zip(per_texel) {
+        if !subset_only {
+            values[i] = v;
         }
-        ((0..ordered.len()).collect(), ordered)
-    };
+        if let Some(t) = sub {
+            subset.push(*t);
+        }
+    }
+    if !subset_only {
+        subset.sort_by_key(|t| t.index);
+    }
     let omega = cube::face_solid_angles(size);
     let (mut wsum, mut mean, mut esum) = (0.0f64, DVec3::ZERO, 0.0f64);
     let (mut var_s, mut var_i) = (DVec3::ZERO, DVec3::ZERO);
-    for (&i, (v, sub)) in texels.iter().zip(&per_texel) {
+    let mut add = |i: usize, v: Vec3| {
         let w = omega[i % (size * size)];
         wsum += w;
         mean += v.as_dvec3() * w;
-        if let Some(t) = sub {
-            // E(N/2) - E(N), and the interpolated value - E(N) (0 without a grid).
-            let (s, d) = (t.half - t.full, t.value - t.full);
-            esum += w;
-            var_s += s * s * w;
-            var_i += d * d * w;
+    };
+    if subset_only {
+        // A pilot's texels are all in the subset: each one's value as the level has it.
+        for t in &subset {
+            add(t.index, t.value.max(DVec3::ZERO).as_vec3() + t.bright);
         }
+    } else {
+        for (i, &v) in values.iter().enumerate() {
+            add(i, v);
+        }
+    }
+    for t in &subset {
+        // E(N/2) - E(N), and the interpolated value - E(N) (0 without a grid).
+        let w = omega[t.index % (size * size)];
+        let (s, d) = (t.half - t.full, t.value - t.full);
+        esum += w;
+        var_s += s * s * w;
+        var_i += d * d * w;
     }
     let mean = mean / wsum;
     let rel = |var: DVec3| {
@@ -657,17 +676,16 @@ fn run_level(
         interpolation: if nodes.is_some() { rel(var_i) } else { 0.0 },
     };
     if subset_only {
-        let texels = per_texel.into_iter().filter_map(|(_, s)| s).collect();
         let pilot = Pilot {
             samples: n,
-            texels,
+            texels: subset,
             estimate: est.sampling,
         };
         return (None, est, Some(pilot));
     }
     let cube = Cube {
         size,
-        data: per_texel.iter().map(|(v, _)| v.to_array()).collect(),
+        data: values.iter().map(|v| v.to_array()).collect(),
     };
     (Some(cube), est, None)
 }

@@ -44,16 +44,14 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
     }
 }
 
-/// The skybox and dim cubes from each face's per-texel sums (`faces[face][texel]`), texel
-/// by texel in parallel: `texel` gives (skybox, dim) from a texel's sums and index within
-/// its face, or `None` where nothing reached it; such a texel takes the pixel under its
-/// centre.
+/// The skybox and dim cubes, texel by texel in parallel: `texel(face, k)` gives (skybox,
+/// dim) of texel `k` of `face` from what the resample gathered, or `None` where nothing
+/// reached it; such a texel takes the pixel under its centre.
 fn finish(
     env: &Environment,
     bright: &BrightSet,
     n: usize,
-    faces: &[Vec<[f64; 8]>],
-    texel: impl Fn(&[f64; 8], usize) -> Option<(Rgb, Rgb)> + Sync,
+    texel: impl Fn(usize, usize) -> Option<(Rgb, Rgb)> + Sync,
 ) -> Resampled {
     let (w, h) = (env.width, env.height);
     let mut sky = vec![[0.0f32; 3]; FACES * n * n];
@@ -63,7 +61,7 @@ fn finish(
         .enumerate()
         .for_each(|(idx, (sky, dim))| {
             let (face, k) = (idx / (n * n), idx % (n * n));
-            (*sky, *dim) = texel(&faces[face][k], k).unwrap_or_else(|| {
+            (*sky, *dim) = texel(face, k).unwrap_or_else(|| {
                 let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
                 let (col, row) = equirect::dir_to_pixel(w, h, d);
                 let i = row * w + col;

@@ -236,7 +236,8 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
     }
 
     let face_omega = cube::face_solid_angles(n);
-    super::finish(env, bright, n, &faces, |t, k| {
+    super::finish(env, bright, n, |face, k| {
+        let t = &faces[face][k];
         // The bright sub-cells are fine, so their weight measures the share f of the texel
         // the bright pixels cover; the dim sub-cells give the mean radiance of the rest.
         // Texel = (1 - f) dim mean + bright energy / exact solid angle: exact for a

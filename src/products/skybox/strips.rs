@@ -65,19 +65,25 @@ impl RowBounds {
     }
 }
 
-/// A face's gathered source: per texel, `[sky rgb, dim rgb, solid angle, 0]`.
+/// `(texel, radiance x solid angle)` of bright pixels' pieces.
+type BrightPieces = Vec<(usize, [f64; 3])>;
+
+/// A face's gathered source: per texel `[dim rgb, solid angle]`, and the bright pixels'
+/// pieces apart (few: they are the texels where the skybox differs from the dim cube).
 struct Gather<'a> {
     env: &'a Environment,
     bright: &'a BrightSet,
     /// Per source column: whether it holds a bright pixel (its strips are thinner).
     bright_cols: &'a [bool],
-    acc: Vec<[f64; 8]>,
+    acc: Vec<[f64; 4]>,
+    /// `(texel, radiance x solid angle)` of each piece of a bright pixel, in walk order.
+    bright_pieces: BrightPieces,
 }
 
 /// Pieces of one texel summed apart, added to the texel once when the walk leaves it.
 struct Run {
     k: usize,
-    sum: [f64; 8],
+    sum: [f64; 4],
 }
 
 impl Run {
@@ -85,7 +91,7 @@ impl Run {
     #[inline(always)]
     fn flush(&self, g: &mut Gather) {
         let t = &mut g.acc[self.k];
-        for c in 0..8 {
+        for c in 0..4 {
             t[c] += self.sum[c];
         }
     }
@@ -95,17 +101,19 @@ impl Run {
     fn add(&mut self, g: &mut Gather, k: usize, i: usize, omega: f64) {
         if k != self.k {
             self.flush(g);
-            self.sum = [0.0; 8];
+            self.sum = [0.0; 4];
             self.k = k;
         }
         let p = g.env.pixels[i];
-        let dim = if g.bright.mask[i] { 0.0 } else { 1.0 };
-        for c in 0..3 {
-            let e = omega * p[c] as f64;
-            self.sum[c] += e;
-            self.sum[3 + c] += e * dim;
+        let e = [0, 1, 2].map(|c| omega * p[c] as f64);
+        if g.bright.mask[i] {
+            g.bright_pieces.push((k, e));
+        } else {
+            for c in 0..3 {
+                self.sum[c] += e[c];
+            }
         }
-        self.sum[6] += omega;
+        self.sum[3] += omega;
     }
 }
 
@@ -166,7 +174,7 @@ fn gather_polar(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
             let (mut m, mut zeta) = (0usize, 1.0f64);
             let mut run = Run {
                 k: (y as usize) * n + x as usize,
-                sum: [0.0; 8],
+                sum: [0.0; 4],
             };
             loop {
                 let rr = rows.tan[m + 1];
@@ -267,7 +275,7 @@ fn gather_side(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
             let (mut y, mut z) = (0usize, z_at(-1.0));
             let mut run = Run {
                 k: x,
-                sum: [0.0; 8],
+                sum: [0.0; 4],
             };
             loop {
                 let ty = 2.0 * (y + 1) as f64 / n as f64 - 1.0;
@@ -299,32 +307,51 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
     for p in &bright.pixels {
         bright_cols[p.col] = true;
     }
-    let faces: Vec<Vec<[f64; 8]>> = (0..FACES)
+    let faces: Vec<(Vec<[f64; 4]>, BrightPieces)> = (0..FACES)
         .into_par_iter()
         .map(|face| {
+            // Written through before the walk: `vec![0.0; _]` would map the zero page, and
+            // the walk's first add to each page would then fault again to copy it (with a
+            // TLB flush on every core).
             let mut acc = Vec::with_capacity(n * n);
-            acc.resize(n * n, [0.0f64; 8]);
+            acc.resize(n * n, [0.0f64; 4]);
             let mut g = Gather {
                 env,
                 bright,
                 bright_cols: &bright_cols,
                 acc,
+                bright_pieces: Vec::new(),
             };
             if face == 2 || face == 3 {
                 gather_polar(&mut g, &rows, n, face);
             } else {
                 gather_side(&mut g, &rows, n, face);
             }
-            g.acc
+            // Per texel, its bright pieces summed in walk order.
+            g.bright_pieces.sort_by_key(|&(k, _)| k);
+            let mut summed = BrightPieces::new();
+            for (k, e) in g.bright_pieces {
+                match summed.last_mut() {
+                    Some((last, s)) if *last == k => (0..3).for_each(|c| s[c] += e[c]),
+                    _ => summed.push((k, e)),
+                }
+            }
+            (g.acc, summed)
         })
         .collect();
     // The gathered radiance over the solid angle gathered, so a constant comes back exactly
     // (a texel no piece reached, not met in practice, takes the pixel under its centre).
-    super::finish(env, bright, n, &faces, |t, _| {
-        (t[6] > 0.0).then(|| {
+    super::finish(env, bright, n, |face, k| {
+        let (acc, pieces) = &faces[face];
+        let t = &acc[k];
+        let bright = match pieces.binary_search_by_key(&k, |&(k, _)| k) {
+            Ok(j) => pieces[j].1,
+            Err(_) => [0.0; 3],
+        };
+        (t[3] > 0.0).then(|| {
             (
-                [0, 1, 2].map(|c| (t[c] / t[6]) as f32),
-                [0, 1, 2].map(|c| (t[3 + c] / t[6]) as f32),
+                [0, 1, 2].map(|c| ((t[c] + bright[c]) / t[3]) as f32),
+                [0, 1, 2].map(|c| (t[c] / t[3]) as f32),
             )
         })
     })
