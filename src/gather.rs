@@ -113,29 +113,43 @@ impl Taps {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn weighted_mean_avx2(&self, chain: &SeamlessChain, frame: [Vec3; 3]) -> DVec3 {
-        self.weighted_mean_portable(chain, frame)
+        self.weighted_mean_with::<true>(chain, frame)
     }
 
-    #[inline(always)]
     fn weighted_mean_portable(&self, chain: &SeamlessChain, frame: [Vec3; 3]) -> DVec3 {
+        self.weighted_mean_with::<false>(chain, frame)
+    }
+
+    /// The mean, its corner sums in AVX2 registers when `AVX2` (a caller with AVX2 only).
+    #[inline(always)]
+    fn weighted_mean_with<const AVX2: bool>(
+        &self,
+        chain: &SeamlessChain,
+        frame: [Vec3; 3],
+    ) -> DVec3 {
         if self.total_weight <= 0.0 {
             return DVec3::ZERO;
         }
         let texels = chain.texels();
         let mut sum = DVec3::ZERO;
         for c in &self.bilinear {
-            sum += chunk_sum::<1>(c, texels, frame).truncate().as_dvec3();
+            sum += chunk_sum::<1, AVX2>(c, texels, frame).truncate().as_dvec3();
         }
         for c in &self.trilinear {
-            sum += chunk_sum::<2>(c, texels, frame).truncate().as_dvec3();
+            sum += chunk_sum::<2, AVX2>(c, texels, frame).truncate().as_dvec3();
         }
         sum / self.total_weight
     }
 }
 
-/// The weighted sum of one chunk's lookups reading `LEVELS` levels, in f32.
+/// The weighted sum of one chunk's lookups reading `LEVELS` levels, in f32 (the corner sums
+/// in AVX2 registers when `AVX2`, which only a caller with AVX2 may ask for).
 #[inline(always)]
-fn chunk_sum<const LEVELS: usize>(c: &Chunk, texels: &[Vec4], [t, b, d]: [Vec3; 3]) -> Vec4 {
+fn chunk_sum<const LEVELS: usize, const AVX2: bool>(
+    c: &Chunk,
+    texels: &[Vec4],
+    [t, b, d]: [Vec3; 3],
+) -> Vec4 {
     let mut idx = [[0u32; LANES]; 8];
     let mut wt = [[0f32; LANES]; 8];
     for j in 0..LANES {
@@ -164,6 +178,11 @@ fn chunk_sum<const LEVELS: usize>(c: &Chunk, texels: &[Vec4], [t, b, d]: [Vec3; 
             wt[4 * k + 3][j] = w * ux * uy;
         }
     }
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: only the AVX2 build asks for this (see `weighted_mean_avx2`).
+        return unsafe { corner_sums_avx2::<LEVELS>(&idx, &wt, texels) };
+    }
     // One accumulator per corner, so the additions do not wait on each other.
     let mut acc = [Vec4::ZERO; 8];
     for j in 0..LANES {
@@ -180,6 +199,47 @@ fn chunk_sum<const LEVELS: usize>(c: &Chunk, texels: &[Vec4], [t, b, d]: [Vec3; 
         quad(&acc[..4])
     } else {
         quad(&acc[..4]) + quad(&acc[4..])
+    }
+}
+
+/// [`chunk_sum`]'s corner sums with AVX2: corners `2p` and `2p + 1` of a lookup are
+/// neighbours in memory (`base`, `base + 1`), so one 256-bit load reads both and one
+/// register holds both accumulators. Each corner's sum takes the same operations in the same
+/// order as the portable loop, so the bits are the same.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn corner_sums_avx2<const LEVELS: usize>(
+    idx: &[[u32; LANES]; 8],
+    wt: &[[f32; LANES]; 8],
+    texels: &[Vec4],
+) -> Vec4 {
+    use std::arch::x86_64::*;
+    let ptr = texels.as_ptr() as *const f32;
+    let mut acc = [_mm256_setzero_ps(); 4];
+    for j in 0..LANES {
+        for p in 0..2 * LEVELS {
+            let i = idx[2 * p][j] as usize;
+            debug_assert!(idx[2 * p + 1][j] as usize == i + 1 && i + 1 < texels.len());
+            // SAFETY: corners i and i + 1 lie inside the chain's array (see `chunk_sum`).
+            let v = unsafe { _mm256_loadu_ps(ptr.add(4 * i)) };
+            let w = _mm256_set_m128(_mm_set1_ps(wt[2 * p + 1][j]), _mm_set1_ps(wt[2 * p][j]));
+            acc[p] = _mm256_add_ps(acc[p], _mm256_mul_ps(v, w));
+        }
+    }
+    let corner = |k: usize| {
+        let a = acc[k / 2];
+        Vec4::from(if k % 2 == 0 {
+            _mm256_castps256_ps128(a)
+        } else {
+            _mm256_extractf128_ps::<1>(a)
+        })
+    };
+    let quad = |k: usize| (corner(k) + corner(k + 1)) + (corner(k + 2) + corner(k + 3));
+    if LEVELS == 1 {
+        quad(0)
+    } else {
+        quad(0) + quad(4)
     }
 }
 
