@@ -141,8 +141,27 @@ pub fn texel_solid_angle(n: usize, col: usize, row: usize) -> f64 {
 }
 
 /// Solid angles of every texel of one face, row-major (shared by all six faces): the same
-/// values as [`texel_solid_angle`], from each corner's area element computed once.
-pub fn face_solid_angles(n: usize) -> Vec<f64> {
+/// values as [`texel_solid_angle`], from each corner's area element computed once. Faces up
+/// to 512 wide are kept after their first call (a bake asks for each size many times).
+pub fn face_solid_angles(n: usize) -> std::sync::Arc<[f64]> {
+    use std::sync::{Arc, Mutex};
+    static KEPT: Mutex<Vec<(usize, Arc<[f64]>)>> = Mutex::new(Vec::new());
+    let kept = |k: &Vec<(usize, Arc<[f64]>)>| k.iter().find(|(m, _)| *m == n).map(|e| e.1.clone());
+    if let Some(v) = KEPT.lock().ok().as_deref().and_then(kept) {
+        return v;
+    }
+    let v: Arc<[f64]> = compute_face_solid_angles(n).into();
+    if n <= 512 {
+        if let Ok(mut k) = KEPT.lock() {
+            if kept(&k).is_none() {
+                k.push((n, v.clone()));
+            }
+        }
+    }
+    v
+}
+
+fn compute_face_solid_angles(n: usize) -> Vec<f64> {
     use rayon::prelude::*;
     let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
     let corner: Vec<f64> = (0..(n + 1) * (n + 1))

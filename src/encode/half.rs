@@ -24,11 +24,16 @@ pub fn extend_half(out: &mut Vec<u8>, values: &[f32]) -> u64 {
     // Nothing to clamp (a NaN fails the comparison too): the slice conversion, eight lanes
     // at a time where the CPU has F16C, rounds as `f16::from_f32` does.
     if values.iter().all(|v| v.abs() <= HALF_MAX) {
-        let mut halves = vec![f16::ZERO; values.len()];
-        halves.convert_from_f32_slice(values);
-        out.reserve(2 * values.len());
-        for h in halves {
-            out.extend_from_slice(&h.to_le_bytes());
+        const BLOCK: usize = 1024;
+        let start = out.len();
+        out.resize(start + 2 * values.len(), 0);
+        let mut halves = [f16::ZERO; BLOCK];
+        for (dst, block) in out[start..].chunks_mut(2 * BLOCK).zip(values.chunks(BLOCK)) {
+            let h = &mut halves[..block.len()];
+            h.convert_from_f32_slice(block);
+            for (d, h) in dst.chunks_exact_mut(2).zip(h.iter()) {
+                d.copy_from_slice(&h.to_le_bytes());
+            }
         }
         return 0;
     }

@@ -581,7 +581,8 @@ fn run_level(
                 // Before the bright set: interpolated from the nodes where there is a grid.
                 let interpolated = nodes.as_ref().map(|g| g.at(face, sc, tc));
                 let texel = |v: DVec3, bright: Vec3| v.max(DVec3::ZERO).as_vec3() + bright;
-                if let Some(p) = pilot.and_then(|p| p.get(n, i)) {
+                let subset = in_estimate_subset(i, size);
+                if let Some(p) = pilot.filter(|_| subset).and_then(|p| p.get(n, i)) {
                     let value = interpolated.unwrap_or(p.full);
                     return (
                         texel(value, p.bright),
@@ -589,7 +590,6 @@ fn run_level(
                     );
                 }
                 let bright = term.eval(d);
-                let subset = in_estimate_subset(i, size);
                 if let (Some(v), false) = (interpolated, subset) {
                     return (texel(v, bright), None);
                 }
