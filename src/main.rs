@@ -72,7 +72,7 @@ enum Command {
         /// Sample-count preset.
         #[arg(long, value_enum, default_value = "default")]
         quality: Quality,
-        /// Samples per specular level from level 1 on, comma-separated (level 0 is the skybox); fixed work instead of the preset's error target.
+        /// Samples per specular level from level 1 on: one count for every level, or one per level, comma-separated (level 0 is the skybox); fixed work instead of the preset's error target.
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
         /// Target relative RMSE per specular level (e.g. 0.005): samples double until the
@@ -360,11 +360,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 source_size,
                 specular_levels: levels,
                 quality,
-                samples: samples.map(|s| {
-                    let mut v = vec![0];
-                    v.extend(s);
-                    v
-                }),
+                samples: None,
                 filtered: !no_filtered,
                 sequence,
                 per_texel_rotation,
@@ -409,6 +405,7 @@ fn run(cmd: Command) -> Result<(), String> {
                 }
                 None => opts,
             };
+            let opts = with_samples(opts, samples.as_deref())?;
             let t = std::time::Instant::now();
             let res = iblbake::Bake::new(&input)
                 .out_dir(&out)
@@ -810,4 +807,26 @@ fn summary(out: &iblbake::Outputs, seconds: f64) {
         println!("wrote {}", f.display());
     }
     println!("baked in {seconds:.2} s");
+}
+
+/// `opts` with `--samples`' counts for the final chain (after a scene's plan): one count for
+/// every level after level 0, or one per level; level 0 (the skybox) takes none.
+fn with_samples(opts: Options, samples: Option<&[u32]>) -> Result<Options, String> {
+    let Some(s) = samples else {
+        return Ok(opts);
+    };
+    let filtered = opts.specular_plan().len().saturating_sub(1);
+    let counts = match s.len() {
+        1 => vec![s[0]; filtered],
+        n if n == filtered => s.to_vec(),
+        n => {
+            return Err(format!(
+                "invalid option: --samples lists {n} counts, but the specular chain has {filtered} levels after level 0: give one count for all of them, or one per level"
+            ))
+        }
+    };
+    Ok(Options {
+        samples: Some(std::iter::once(0).chain(counts).collect()),
+        ..opts
+    })
 }

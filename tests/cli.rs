@@ -445,3 +445,51 @@ fn every_texel_flag_samples_every_texel_and_bake_json_names_each_levels_grid() {
         assert_eq!(grid, size, "level {k} sampled at every texel");
     }
 }
+
+#[test]
+fn samples_takes_one_count_for_every_level_or_one_per_level_and_names_the_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = fixture("studio.exr");
+    let out = dir.path().join("one");
+    let bake = |counts: &str, out: &std::path::Path| {
+        iblbake(&[
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--products",
+            "specular",
+            "--size",
+            "32",
+            "--samples",
+            counts,
+        ])
+    };
+    let o = bake("24", &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bake.json")).unwrap()).unwrap();
+    let samples: Vec<u64> = m["products"]["specular"]["levels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["samples"].as_u64().unwrap())
+        .collect();
+    assert_eq!(samples[0], 0, "level 0 is the skybox");
+    assert!(
+        samples.len() > 2 && samples[1..].iter().all(|&s| s == 24),
+        "{samples:?}"
+    );
+    // One count per level is taken; one too many is refused, counted as the user gave them.
+    let filtered = samples.len() - 1;
+    let per_level = vec!["24"; filtered].join(",");
+    assert!(bake(&per_level, &dir.path().join("each")).status.success());
+    let o = bake(&format!("{per_level},24"), &dir.path().join("more"));
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    let want = format!("--samples lists {} counts", filtered + 1);
+    assert!(
+        err.contains(&want) && err.contains(&format!("{filtered} levels after level 0")),
+        "{err}"
+    );
+}
