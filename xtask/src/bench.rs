@@ -114,7 +114,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let (lo, hi) = crate::min_max(&ms);
         let _ = writeln!(md, "| {f} | {:.1} | {lo:.1} | {hi:.1} |", median(ms));
     }
-    lut_alone(&mut md, runs, &out)?;
+    lut_alone(&mut md, runs)?;
     presets(&mut md, runs, &out)?;
     sizes(&mut md, runs.min(3), &out)?;
     profiles(&mut md, runs, &out)?;
@@ -487,32 +487,22 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
     Ok(())
 }
 
-/// The BRDF LUT baked alone (`--products brdf_lut`): in a full bake it runs beside the
-/// resample and the filters, so its time there includes their share of the cores.
-fn lut_alone(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), String> {
-    let input = root().join("fixtures/sunrise.exr");
-    let opts = Options {
-        products: iblbake::Products::BRDF_LUT,
-        ..Options::default()
-    };
+/// The BRDF LUT baked alone: the library's quadrature (what `--products brdf_lut` runs) timed
+/// on its own, since in any bake it now shares the cores with the input's decode or the cube's
+/// products.
+fn lut_alone(md: &mut String, runs: usize) -> Result<(), String> {
+    let o = Options::default();
     let mut ms = Vec::new();
     for _ in 0..runs {
-        let res = Bake::new(&input)
-            .out_dir(out)
-            .options(opts.clone())
-            .force(true)
-            .run()
-            .map_err(|e| e.to_string())?;
-        let m = res
-            .manifest
-            .as_ref()
-            .ok_or("a forced bake has a manifest")?;
-        ms.push(m.timings_ms.lut_ms);
+        let t = std::time::Instant::now();
+        let lut = iblbake::products::lut::bake_quadrature(o.lut_size, o.lut_size, o.geometry);
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        std::hint::black_box(lut);
     }
     let (lo, hi) = crate::min_max(&ms);
     let _ = writeln!(
         md,
-        "\nThe 128x128 BRDF LUT baked alone (`--products brdf_lut`, the deterministic quadrature; in the full bake above it runs beside the resample and the filters and shares the cores with them): median {:.1} ms, min {lo:.1}, max {hi:.1} over {runs} runs.",
+        "\nThe 128x128 BRDF LUT baked alone (`lut::bake_quadrature`, the deterministic quadrature `--products brdf_lut` runs; in a bake it runs beside the input's decode and shares the cores with it): median {:.1} ms, min {lo:.1}, max {hi:.1} over {runs} runs.",
         median(ms)
     );
     Ok(())
