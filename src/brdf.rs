@@ -30,6 +30,21 @@ pub fn specular_kernel(c: f32, alpha: f32) -> f32 {
     a2 / (std::f32::consts::PI * t * t) * c
 }
 
+/// [`specular_kernel`] without its branch (the same value, 0 where `c <= 0`), so loops over
+/// it vectorise.
+#[inline(always)]
+pub fn specular_kernel_lane(c: f32, alpha: f32) -> f32 {
+    let a2 = (alpha * alpha).max((ALPHA_MIN * ALPHA_MIN) as f32);
+    let cc = c.min(1.0);
+    let t = 0.5 * (1.0 - cc) + 0.5 * (1.0 + cc) * a2;
+    let k = a2 / (std::f32::consts::PI * t * t) * cc;
+    if c > 0.0 {
+        k
+    } else {
+        0.0
+    }
+}
+
 /// `∫ D(h) max(n.l, 0) dl` over the sphere for `n = v` (4 at alpha 0, 1 at alpha 1).
 ///
 /// Substituting the GGX CDF `cos²θh = (1-u)/(1+(α²-1)u)` makes it `4 ∫ (2cos²θh - 1)⁺ du`,
@@ -169,6 +184,20 @@ pub enum Lobe {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_branch_free_specular_kernel_gives_the_same_bits() {
+        for alpha in [0.0f32, 1e-5, 0.04, 0.2, 1.0] {
+            for i in -20..=1020 {
+                let c = i as f32 / 1000.0;
+                assert_eq!(
+                    specular_kernel_lane(c, alpha).to_bits(),
+                    specular_kernel(c, alpha).to_bits(),
+                    "c {c} alpha {alpha}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn charlie_kernel_integrates_to_one_and_matches_d_charlie() {

@@ -175,6 +175,23 @@ struct BrightTerm<'a> {
     /// Per tile: a lobe centred where `d . tile.dir` is below this sees the tile as one point
     /// (GGX only; -2 where never).
     far: Vec<f32>,
+    /// Per tile, its pixels eight at a time for the GGX loop (empty for Charlie).
+    chunks: Vec<Vec<BrightChunk>>,
+}
+
+/// Bright pixels per chunk of the GGX loop.
+const BRIGHT_LANES: usize = 8;
+
+/// Eight bright pixels of one tile, structure of arrays (padding lanes have no weight).
+#[derive(Clone, Copy, Default)]
+struct BrightChunk {
+    x: [f32; BRIGHT_LANES],
+    y: [f32; BRIGHT_LANES],
+    z: [f32; BRIGHT_LANES],
+    omega: [f32; BRIGHT_LANES],
+    radiance: [[f32; BRIGHT_LANES]; 3],
+    /// Index into the bright set's pixels (padding: 0, with no weight).
+    pixel: [u32; BRIGHT_LANES],
 }
 
 /// A GGX lobe centred farther than this many tile radii beyond a tile sees it as one point
@@ -240,6 +257,31 @@ impl<'a> BrightTerm<'a> {
                 Vec::new()
             },
             far,
+            chunks: match lobe {
+                Lobe::Ggx => bright
+                    .tiles
+                    .iter()
+                    .map(|t| {
+                        t.pixels
+                            .chunks(BRIGHT_LANES)
+                            .map(|group| {
+                                let mut c = BrightChunk::default();
+                                for (j, &k) in group.iter().enumerate() {
+                                    let p = &bright.pixels[k as usize];
+                                    (c.x[j], c.y[j], c.z[j]) = (p.dir.x, p.dir.y, p.dir.z);
+                                    c.omega[j] = p.solid_angle;
+                                    for ch in 0..3 {
+                                        c.radiance[ch][j] = p.radiance[ch];
+                                    }
+                                    c.pixel[j] = k;
+                                }
+                                c
+                            })
+                            .collect()
+                    })
+                    .collect(),
+                Lobe::Charlie => Vec::new(),
+            },
         }
     }
 
@@ -251,8 +293,76 @@ impl<'a> BrightTerm<'a> {
         }
     }
 
+    /// The bright set's contribution to the texel in direction `d`.
     #[inline]
     fn eval(&self, d: Vec3) -> Vec3 {
+        if self.lobe == Lobe::Ggx {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                return unsafe { self.eval_ggx_avx2(d) };
+            }
+            return self.eval_ggx(d);
+        }
+        self.eval_scalar(d)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_ggx_avx2(&self, d: Vec3) -> Vec3 {
+        self.eval_ggx(d)
+    }
+
+    /// [`Self::eval`] for GGX, eight pixels of a tile at a time; both builds perform the
+    /// same operations in the same order.
+    #[inline(always)]
+    fn eval_ggx(&self, d: Vec3) -> Vec3 {
+        let m2 = self.split * self.split;
+        let mut sum = Vec3::ZERO;
+        let mut acc = [[0.0f32; BRIGHT_LANES]; 3];
+        for (t, (tile, &far)) in self.bright.tiles.iter().zip(&self.far).enumerate() {
+            let c = d.dot(tile.dir);
+            if c < far {
+                if c > 0.0 {
+                    sum += tile.energy * self.kernel(c);
+                }
+                continue;
+            }
+            for ch in &self.chunks[t] {
+                let mut k = [0.0f32; BRIGHT_LANES];
+                let mut refine = false;
+                for j in 0..BRIGHT_LANES {
+                    let c = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                    k[j] = brdf::specular_kernel_lane(c, self.shape) * ch.omega[j];
+                    refine |= ch.omega[j] > 0.0 && c > self.near.0 && c < self.near.1;
+                }
+                if refine && self.split > 1 {
+                    for j in 0..BRIGHT_LANES {
+                        let c = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                        if ch.omega[j] > 0.0 && c > self.near.0 && c < self.near.1 {
+                            let p = ch.pixel[j] as usize;
+                            k[j] = self.subcells[p * m2..(p + 1) * m2]
+                                .iter()
+                                .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
+                                .sum::<f32>();
+                        }
+                    }
+                }
+                for (a, r) in acc.iter_mut().zip(&ch.radiance) {
+                    for j in 0..BRIGHT_LANES {
+                        a[j] += r[j] * k[j];
+                    }
+                }
+            }
+        }
+        let lanes = |a: &[f32; BRIGHT_LANES]| {
+            ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+        };
+        (sum + Vec3::new(lanes(&acc[0]), lanes(&acc[1]), lanes(&acc[2]))) / self.norm
+    }
+
+    /// [`Self::eval`] pixel by pixel (the Charlie lobe).
+    fn eval_scalar(&self, d: Vec3) -> Vec3 {
         let m2 = self.split * self.split;
         let mut sum = Vec3::ZERO;
         for (tile, &far) in self.bright.tiles.iter().zip(&self.far) {
