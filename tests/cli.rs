@@ -11,6 +11,16 @@ fn iblbake(args: &[&str]) -> std::process::Output {
         .expect("binary runs")
 }
 
+/// The specular levels bake.json in `out` describes.
+fn specular_levels(out: &std::path::Path) -> Vec<serde_json::Value> {
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bake.json")).unwrap()).unwrap();
+    m["products"]["specular"]["levels"]
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
 #[test]
 fn bake_writes_every_product_and_a_manifest() {
     let dir = tempfile::tempdir().unwrap();
@@ -422,11 +432,7 @@ fn every_texel_flag_samples_every_texel_and_bake_json_names_each_levels_grid() {
         args.extend(flag);
         let o = iblbake(&args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("bake.json")).unwrap()).unwrap();
-        m["products"]["specular"]["levels"]
-            .as_array()
-            .unwrap()
+        specular_levels(&out)
             .iter()
             .map(|l| {
                 (
@@ -467,11 +473,7 @@ fn samples_takes_one_count_for_every_level_or_one_per_level_and_names_the_mismat
     };
     let o = bake("24", &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("bake.json")).unwrap()).unwrap();
-    let samples: Vec<u64> = m["products"]["specular"]["levels"]
-        .as_array()
-        .unwrap()
+    let samples: Vec<u64> = specular_levels(&out)
         .iter()
         .map(|l| l["samples"].as_u64().unwrap())
         .collect();
