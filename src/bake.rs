@@ -663,7 +663,7 @@ pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
 pub(crate) fn bake_in_pool(
     env: &Environment,
     opts: &Options,
-    lut: Option<(Option<lut::Lut>, f64)>,
+    lut: Option<MadeLut>,
 ) -> Result<Baked> {
     let t = Instant::now();
     let prepared = prepare(env, opts)?;
@@ -677,11 +677,7 @@ pub(crate) fn bake_in_pool(
     Ok(baked)
 }
 
-fn bake_inner(
-    env: &Environment,
-    opts: &Options,
-    lut: Option<(Option<lut::Lut>, f64)>,
-) -> Result<Baked> {
+fn bake_inner(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<Baked> {
     let mut baked = bake_fast(env, opts, lut)?;
     if opts.quality == Quality::Reference {
         reference_products(env, opts, &mut baked);
@@ -800,11 +796,7 @@ fn filter_chain(
     (plan, chain, reports)
 }
 
-fn bake_fast(
-    env: &Environment,
-    opts: &Options,
-    lut: Option<(Option<lut::Lut>, f64)>,
-) -> Result<Baked> {
+fn bake_fast(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<Baked> {
     let p = opts.products_to_bake();
     // SH9 and the LUT need neither the cube nor each other: they run beside the cube's
     // products, which keeps both cores busy through the serial parts of either.
@@ -966,8 +958,11 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
     }
 }
 
+/// The BRDF LUT a bake asks for (if any), with its time in milliseconds.
+pub(crate) type MadeLut = (Option<lut::Lut>, f64);
+
 /// The BRDF LUT `opts` asks for, with its time in milliseconds. It needs no environment.
-pub(crate) fn lut_product(opts: &Options) -> (Option<lut::Lut>, f64) {
+pub(crate) fn lut_product(opts: &Options) -> MadeLut {
     let p = opts.products_to_bake();
     // Under the reference quality the LUT comes from quadrature alone.
     let t = Instant::now();

@@ -419,10 +419,10 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
             || bake::lut_product(opts),
         );
         let loaded = loaded?;
-        let baked = bake::bake_in_pool(&loaded.env, opts, Some(lut));
-        Ok::<_, Error>((loaded, baked))
-    })?;
-    let baked = baked.map_err(|e| match e {
+        let baked = bake::bake_in_pool(&loaded.env, opts, Some(lut))?;
+        Ok((loaded, baked))
+    })
+    .map_err(|e| match e {
         Error::NoSun { reason, .. } => Error::NoSun {
             path: input_path.to_path_buf(),
             reason,

@@ -11,6 +11,24 @@ fn iblbake(args: &[&str]) -> std::process::Output {
         .expect("binary runs")
 }
 
+/// `iblbake bake IN -o OUT --products specular` with `extra` arguments.
+fn bake_specular(
+    input: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec![
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--products",
+        "specular",
+    ];
+    args.extend(extra);
+    iblbake(&args)
+}
+
 /// The specular levels bake.json in `out` describes.
 fn specular_levels(out: &std::path::Path) -> Vec<serde_json::Value> {
     let m: serde_json::Value =
@@ -419,18 +437,9 @@ fn every_texel_flag_samples_every_texel_and_bake_json_names_each_levels_grid() {
     let input = fixture("studio.exr");
     let grids = |flag: Option<&str>, sub: &str| -> Vec<(u64, u64)> {
         let out = dir.path().join(sub);
-        let mut args = vec![
-            "bake",
-            input.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--products",
-            "specular",
-            "--samples",
-            "16,16,16,16,16",
-        ];
-        args.extend(flag);
-        let o = iblbake(&args);
+        let mut extra = vec!["--samples", "16,16,16,16,16"];
+        extra.extend(flag);
+        let o = bake_specular(&input, &out, &extra);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         specular_levels(&out)
             .iter()
@@ -458,18 +467,7 @@ fn samples_takes_one_count_for_every_level_or_one_per_level_and_names_the_mismat
     let input = fixture("studio.exr");
     let out = dir.path().join("one");
     let bake = |counts: &str, out: &std::path::Path| {
-        iblbake(&[
-            "bake",
-            input.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--products",
-            "specular",
-            "--size",
-            "32",
-            "--samples",
-            counts,
-        ])
+        bake_specular(&input, out, &["--size", "32", "--samples", counts])
     };
     let o = bake("24", &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -29,7 +29,7 @@
 //! difference from those is the interpolation's part ([`Estimate`]).
 
 use crate::brdf::{self, Lobe};
-use crate::bright::BrightSet;
+use crate::bright::{BrightSet, Tile};
 use crate::cube::{self, Cube, SeamlessChain};
 use crate::gather::{Tap, Taps};
 use crate::sampling::{self, Sequence};
@@ -317,34 +317,25 @@ impl<'a> BrightTerm<'a> {
     /// same operations in the same order.
     #[inline(always)]
     fn eval_ggx(&self, d: Vec3) -> Vec3 {
-        let m2 = self.split * self.split;
         let mut sum = Vec3::ZERO;
         let mut acc = [[0.0f32; BRIGHT_LANES]; 3];
         for (t, (tile, &far)) in self.bright.tiles.iter().zip(&self.far).enumerate() {
-            let c = d.dot(tile.dir);
-            if c < far {
-                if c > 0.0 {
-                    sum += tile.energy * self.kernel(c);
-                }
+            if let Some(e) = self.as_point(tile, far, d) {
+                sum += e;
                 continue;
             }
             for ch in &self.chunks[t] {
-                let mut k = [0.0f32; BRIGHT_LANES];
+                let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
                 let mut refine = false;
                 for j in 0..BRIGHT_LANES {
-                    let c = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
-                    k[j] = brdf::specular_kernel_lane(c, self.shape) * ch.omega[j];
-                    refine |= ch.omega[j] > 0.0 && c > self.near.0 && c < self.near.1;
+                    c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                    k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
+                    refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
                 }
-                if refine && self.split > 1 {
+                if refine {
                     for j in 0..BRIGHT_LANES {
-                        let c = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
-                        if ch.omega[j] > 0.0 && c > self.near.0 && c < self.near.1 {
-                            let p = ch.pixel[j] as usize;
-                            k[j] = self.subcells[p * m2..(p + 1) * m2]
-                                .iter()
-                                .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
-                                .sum::<f32>();
+                        if ch.omega[j] > 0.0 && self.refines(c[j]) {
+                            k[j] = self.refined(ch.pixel[j] as usize, d);
                         }
                     }
                 }
@@ -363,29 +354,22 @@ impl<'a> BrightTerm<'a> {
 
     /// [`Self::eval`] pixel by pixel (the Charlie lobe).
     fn eval_scalar(&self, d: Vec3) -> Vec3 {
-        let m2 = self.split * self.split;
         let mut sum = Vec3::ZERO;
         for (tile, &far) in self.bright.tiles.iter().zip(&self.far) {
-            let c = d.dot(tile.dir);
-            if c < far {
-                if c > 0.0 {
-                    sum += tile.energy * self.kernel(c);
-                }
+            if let Some(e) = self.as_point(tile, far, d) {
+                sum += e;
                 continue;
             }
             for &k in &tile.pixels {
                 let k = k as usize;
                 let p = &self.bright.pixels[k];
                 let c = d.dot(p.dir);
-                let refine = self.split > 1 && c > self.near.0 && c < self.near.1;
+                let refine = self.refines(c);
                 if c <= 0.0 && !refine {
                     continue;
                 }
                 let k_int = if refine {
-                    self.subcells[k * m2..(k + 1) * m2]
-                        .iter()
-                        .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
-                        .sum::<f32>()
+                    self.refined(k, d)
                 } else {
                     self.kernel(c) * p.solid_angle
                 };
@@ -393,6 +377,36 @@ impl<'a> BrightTerm<'a> {
             }
         }
         sum / self.norm
+    }
+
+    /// A tile's contribution as one point at its energy centre, where the lobe at `d` is far
+    /// enough from it (`d . tile.dir < far`); `None` where its pixels are taken one by one.
+    #[inline(always)]
+    fn as_point(&self, tile: &Tile, far: f32, d: Vec3) -> Option<Vec3> {
+        let c = d.dot(tile.dir);
+        (c < far).then(|| {
+            if c > 0.0 {
+                tile.energy * self.kernel(c)
+            } else {
+                Vec3::ZERO
+            }
+        })
+    }
+
+    /// Whether a pixel at `c = d . dir` from the lobe is integrated over its sub-cells.
+    #[inline(always)]
+    fn refines(&self, c: f32) -> bool {
+        self.split > 1 && c > self.near.0 && c < self.near.1
+    }
+
+    /// Bright pixel `k`'s kernel integral over its sub-cells, for the lobe at `d`.
+    #[inline(always)]
+    fn refined(&self, k: usize, d: Vec3) -> f32 {
+        let m2 = self.split * self.split;
+        self.subcells[k * m2..(k + 1) * m2]
+            .iter()
+            .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
+            .sum::<f32>()
     }
 }
 

@@ -494,9 +494,9 @@ fn lut_alone(md: &mut String, runs: usize) -> Result<(), String> {
     let o = Options::default();
     let mut ms = Vec::new();
     for _ in 0..runs {
-        let t = std::time::Instant::now();
-        let lut = iblbake::products::lut::bake_quadrature(o.lut_size, o.lut_size, o.geometry);
-        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let (secs, lut) =
+            time(|| iblbake::products::lut::bake_quadrature(o.lut_size, o.lut_size, o.geometry));
+        ms.push(1e3 * secs);
         std::hint::black_box(lut);
     }
     let (lo, hi) = crate::min_max(&ms);
