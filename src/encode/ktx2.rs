@@ -110,20 +110,25 @@ pub fn zstd_inflate(bytes: &[u8], expected: usize) -> std::result::Result<Vec<u8
     }
 }
 
-/// Encodes `image` (channels 2 or 4) as a KTX2 file, each level zstd-compressed at `zstd`
-/// when given; returns the bytes and how many values were clamped to the format's range.
-pub fn encode(
-    image: &ImageData,
-    precision: Precision,
-    zstd: Option<i32>,
-) -> Result<(Vec<u8>, u64)> {
-    precision.available()?;
-    let precision = if image.channels == 2 {
-        precision.for_two_channels()
-    } else {
-        precision
-    };
-    let fmt = format(image.channels, precision);
+/// What precedes a KTX2 file's level data, and where each level goes.
+struct Layout {
+    /// Header, level index, DFD and key/value data, padded to the first level.
+    prefix: Vec<u8>,
+    /// Per level (finest first): its offset in the file.
+    offsets: Vec<usize>,
+    /// The file's length.
+    total: usize,
+}
+
+/// Lays out a KTX2 file of `fmt` (`width x height`, `faces`) whose levels (finest first)
+/// take `lengths` bytes (stored, uncompressed), supercompressed by zstd when `zstd`.
+fn layout(
+    fmt: Format,
+    (width, height, faces): (usize, usize, usize),
+    lengths: &[(usize, usize)],
+    zstd: bool,
+    align: usize,
+) -> Result<Layout> {
     let (basic, type_size) = ktx2::dfd::Basic::from_format(fmt)
         .map_err(|e| Error::Option(format!("no KTX2 descriptor for {fmt:?}: {e:?}")))?;
     let dfd_block = ktx2::dfd::Block::Basic(basic).to_vec();
@@ -138,19 +143,11 @@ pub fn encode(
     let mut kvd = key_value("KTXorientation", &orientation);
     kvd.extend(key_value("KTXwriter", &writer));
 
-    let levels = image.levels.len();
+    let levels = lengths.len();
     let dfd_offset = Header::LENGTH + levels * LevelIndex::LENGTH;
     let kvd_offset = dfd_offset + dfd.len();
-    // Supercompressed levels need no alignment (the spec's mipPadding is then 0 bytes).
-    let align = if zstd.is_some() {
-        1
-    } else {
-        block_bytes(image.channels, precision).max(4)
-    };
-
-    // Level payloads, smallest level first in the file.
-    let mut body = Vec::new();
     let data_start = (kvd_offset + kvd.len()).div_ceil(align) * align;
+    // Level payloads, smallest level first in the file.
     let mut index = vec![
         LevelIndex {
             byte_offset: 0,
@@ -159,50 +156,28 @@ pub fn encode(
         };
         levels
     ];
-    let mut clamped = 0;
-    // Every level encoded (and supercompressed) at once, then laid out in order.
-    let encoded: Vec<Result<(Vec<u8>, u64, u64)>> = (0..levels)
-        .into_par_iter()
-        .map(|k| {
-            let (w, h) = image.level_size(k);
-            let (raw, c) = encode_level(
-                precision,
-                image.channels,
-                (w, h, image.faces),
-                &image.levels[k],
-            )?;
-            let raw_len = raw.len() as u64;
-            let bytes = match zstd {
-                Some(level) => zstd_frame(&raw, level)?,
-                None => raw,
-            };
-            Ok((bytes, c, raw_len))
-        })
-        .collect();
-    let mut encoded = encoded.into_iter().collect::<Result<Vec<_>>>()?;
+    let mut offsets = vec![0; levels];
+    let mut end = data_start;
     for k in (0..levels).rev() {
-        pad_to(&mut body, align);
-        let start = body.len();
-        let (bytes, c, raw_len) = std::mem::take(&mut encoded[k]);
-        clamped += c;
-        body.extend(bytes);
+        let start = end.div_ceil(align) * align;
+        end = start + lengths[k].0;
+        offsets[k] = start;
         index[k] = LevelIndex {
-            byte_offset: (data_start + start) as u64,
-            byte_length: (body.len() - start) as u64,
-            uncompressed_byte_length: raw_len,
+            byte_offset: start as u64,
+            byte_length: lengths[k].0 as u64,
+            uncompressed_byte_length: lengths[k].1 as u64,
         };
     }
-
     let header = Header {
         format: Some(fmt),
         type_size,
-        pixel_width: image.width as u32,
-        pixel_height: image.height as u32,
+        pixel_width: width as u32,
+        pixel_height: height as u32,
         pixel_depth: 0,
         layer_count: 0,
-        face_count: image.faces as u32,
+        face_count: faces as u32,
         level_count: levels as u32,
-        supercompression_scheme: zstd.map(|_| SupercompressionScheme::Zstandard),
+        supercompression_scheme: zstd.then_some(SupercompressionScheme::Zstandard),
         index: Index {
             dfd_byte_offset: dfd_offset as u32,
             dfd_byte_length: dfd.len() as u32,
@@ -212,17 +187,86 @@ pub fn encode(
             sgd_byte_length: 0,
         },
     };
-    let mut out = header.as_bytes().to_vec();
+    let mut prefix = header.as_bytes().to_vec();
     for l in &index {
-        out.extend_from_slice(&l.as_bytes());
+        prefix.extend_from_slice(&l.as_bytes());
     }
-    out.extend_from_slice(&dfd);
-    out.extend_from_slice(&kvd);
-    pad_to(&mut out, align);
-    debug_assert_eq!(out.len(), data_start);
-    out.extend_from_slice(&body);
-    Ok((out, clamped))
+    prefix.extend_from_slice(&dfd);
+    prefix.extend_from_slice(&kvd);
+    pad_to(&mut prefix, align);
+    debug_assert_eq!(prefix.len(), data_start);
+    Ok(Layout {
+        prefix,
+        offsets,
+        total: end,
+    })
 }
+
+/// Level alignment: the texel block size (at least 4), or none for supercompressed levels
+/// (the spec's mipPadding is then 0 bytes).
+fn level_align(channels: usize, precision: Precision, zstd: Option<i32>) -> usize {
+    if zstd.is_some() {
+        1
+    } else {
+        block_bytes(channels, precision).max(4)
+    }
+}
+
+/// Encodes `image` (channels 2 or 4) as a KTX2 file, each level zstd-compressed at `zstd`
+/// when given; returns the bytes and how many values were clamped to the format's range.
+pub fn encode(
+    image: &ImageData,
+    precision: Precision,
+    zstd: Option<i32>,
+) -> Result<(Vec<u8>, u64)> {
+    precision.available()?;
+    let precision = if image.channels == 2 {
+        precision.for_two_channels()
+    } else {
+        precision
+    };
+    let fmt = format(image.channels, precision);
+    let levels = image.levels.len();
+    // Every level encoded (and supercompressed) at once, then laid out in order.
+    let encoded: Vec<Result<(Vec<u8>, u64, usize)>> = (0..levels)
+        .into_par_iter()
+        .map(|k| {
+            let (w, h) = image.level_size(k);
+            let (raw, c) = encode_level(
+                precision,
+                image.channels,
+                (w, h, image.faces),
+                &image.levels[k],
+            )?;
+            let raw_len = raw.len();
+            let bytes = match zstd {
+                Some(level) => zstd_frame(&raw, level)?,
+                None => raw,
+            };
+            Ok((bytes, c, raw_len))
+        })
+        .collect();
+    let encoded = encoded.into_iter().collect::<Result<Vec<_>>>()?;
+    let lengths: Vec<(usize, usize)> = encoded.iter().map(|e| (e.0.len(), e.2)).collect();
+    let l = layout(
+        fmt,
+        (image.width, image.height, image.faces),
+        &lengths,
+        zstd.is_some(),
+        level_align(image.channels, precision, zstd),
+    )?;
+    let mut out = l.prefix;
+    out.reserve(l.total - out.len());
+    for k in (0..levels).rev() {
+        out.resize(l.offsets[k], 0);
+        out.extend_from_slice(&encoded[k].0);
+    }
+    debug_assert_eq!(out.len(), l.total);
+    Ok((out, encoded.iter().map(|e| e.1).sum()))
+}
+
+/// Texels of a cube level encoded at once by [`encode_cube_chain`].
+const TEXEL_BLOCK: usize = 4096;
 
 /// Encodes a cube chain (finest first) as a KTX2 cubemap at `precision`, each level
 /// zstd-compressed at `zstd` when given; returns the bytes and the clamp count.
@@ -231,18 +275,71 @@ pub fn encode_cube_chain(
     precision: Precision,
     zstd: Option<i32>,
 ) -> Result<(Vec<u8>, u64)> {
-    let data = super::cube_levels_rgba(chain);
-    encode(
-        &ImageData {
-            width: chain[0].size,
-            height: chain[0].size,
-            faces: 6,
-            channels: 4,
-            levels: &data,
-        },
-        precision,
-        zstd,
-    )
+    if zstd.is_some() || precision == Precision::Bc6h {
+        let data = super::cube_levels_rgba(chain);
+        return encode(
+            &ImageData {
+                width: chain[0].size,
+                height: chain[0].size,
+                faces: 6,
+                channels: 4,
+                levels: &data,
+            },
+            precision,
+            zstd,
+        );
+    }
+    // Texel by texel formats, uncompressed: every level's size is known, so the file is
+    // laid out first and each block of texels is encoded straight into its place.
+    let bytes_per_texel = block_bytes(4, precision);
+    let lengths: Vec<(usize, usize)> = chain
+        .iter()
+        .map(|c| {
+            (
+                c.data.len() * bytes_per_texel,
+                c.data.len() * bytes_per_texel,
+            )
+        })
+        .collect();
+    let size = chain[0].size;
+    let l = layout(
+        format(4, precision),
+        (size, size, 6),
+        &lengths,
+        false,
+        level_align(4, precision, None),
+    )?;
+    let mut out = l.prefix;
+    out.resize(l.total, 0);
+    // Each level's bytes, cut into blocks of whole texels, paired with their texels.
+    let mut jobs: Vec<(&mut [u8], &[[f32; 3]])> = Vec::new();
+    let mut rest = &mut out[..];
+    let mut taken = 0;
+    for k in (0..chain.len()).rev() {
+        let (_, tail) = rest.split_at_mut(l.offsets[k] - taken);
+        let (level, tail) = tail.split_at_mut(lengths[k].0);
+        taken = l.offsets[k] + lengths[k].0;
+        rest = tail;
+        jobs.extend(
+            level
+                .chunks_mut(TEXEL_BLOCK * bytes_per_texel)
+                .zip(chain[k].data.chunks(TEXEL_BLOCK)),
+        );
+    }
+    let clamped: Vec<Result<u64>> = jobs
+        .into_par_iter()
+        .map(|(dst, texels)| {
+            let rgba: Vec<f32> = texels
+                .iter()
+                .flat_map(|p| [p[0], p[1], p[2], 1.0])
+                .collect();
+            let (bytes, c) = encode_level(precision, 4, (texels.len(), 1, 1), &rgba)?;
+            dst.copy_from_slice(&bytes);
+            Ok(c)
+        })
+        .collect();
+    let clamped = clamped.into_iter().sum::<Result<u64>>()?;
+    Ok((out, clamped))
 }
 
 /// The texels of every level of a KTX2 file this crate wrote (inflated if supercompressed),
