@@ -338,22 +338,21 @@ impl PaddedLevel {
     }
 }
 
-fn pad(cube: &Cube, data: &mut Vec<glam::Vec4>) {
+/// Writes face `face` of `cube` with its one-texel border into `out` (`(size + 2)^2`).
+fn pad_face(cube: &Cube, face: usize, out: &mut [glam::Vec4]) {
     let n = cube.size;
     let s = n + 2;
-    for face in 0..FACES {
-        for j in 0..s {
-            for i in 0..s {
-                let inside = (1..=n).contains(&i) && (1..=n).contains(&j);
-                let t = if inside {
-                    cube.texel(face, i - 1, j - 1)
-                } else {
-                    // The virtual texel centre half a texel past the edge, looked up on the cube.
-                    let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
-                    cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
-                };
-                data.push(Vec3::from_array(t).extend(0.0));
-            }
+    for j in 0..s {
+        for i in 0..s {
+            let inside = (1..=n).contains(&i) && (1..=n).contains(&j);
+            let t = if inside {
+                cube.texel(face, i - 1, j - 1)
+            } else {
+                // The virtual texel centre half a texel past the edge, looked up on the cube.
+                let c = |k: usize| 2.0 * (k as f32 - 0.5) / n as f32 - 1.0;
+                cube.data[dir_to_index(n, face_point(face, c(i), c(j)))]
+            };
+            out[j * s + i] = Vec3::from_array(t).extend(0.0);
         }
     }
 }
@@ -361,20 +360,32 @@ fn pad(cube: &Cube, data: &mut Vec<glam::Vec4>) {
 impl SeamlessChain {
     /// Prepares a chain (finest level first) for lookups.
     pub fn new(chain: &[Cube]) -> Self {
-        let total: usize = chain.iter().map(|c| FACES * (c.size + 2).pow(2)).sum();
+        use rayon::prelude::*;
+        let mut levels = Vec::with_capacity(chain.len());
+        let mut total = 0;
+        for c in chain {
+            levels.push(PaddedLevel {
+                size: c.size,
+                stride: c.size + 2,
+                offset: total,
+            });
+            total += FACES * (c.size + 2).pow(2);
+        }
         let mut data = Vec::with_capacity(total);
-        let levels = chain
-            .iter()
-            .map(|c| {
-                let offset = data.len();
-                pad(c, &mut data);
-                PaddedLevel {
-                    size: c.size,
-                    stride: c.size + 2,
-                    offset,
-                }
-            })
-            .collect();
+        data.resize(total, glam::Vec4::ZERO);
+        // Every level's faces padded at once.
+        let mut faces: Vec<(&Cube, usize, &mut [glam::Vec4])> = Vec::new();
+        let mut rest = &mut data[..];
+        for c in chain {
+            let (level, tail) = rest.split_at_mut(FACES * (c.size + 2).pow(2));
+            rest = tail;
+            for (f, out) in level.chunks_mut((c.size + 2).pow(2)).enumerate() {
+                faces.push((c, f, out));
+            }
+        }
+        faces
+            .into_par_iter()
+            .for_each(|(c, f, out)| pad_face(c, f, out));
         SeamlessChain { data, levels }
     }
 

@@ -307,7 +307,7 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
     for p in &bright.pixels {
         bright_cols[p.col] = true;
     }
-    let faces: Vec<(Vec<[f64; 4]>, BrightPieces)> = (0..FACES)
+    let faces: Vec<(Vec<[f64; 4]>, BrightPieces, Vec<u64>)> = (0..FACES)
         .into_par_iter()
         .map(|face| {
             // Written through before the walk: `vec![0.0; _]` would map the zero page, and
@@ -336,17 +336,23 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
                     _ => summed.push((k, e)),
                 }
             }
-            (g.acc, summed)
+            // Which texels have pieces, so the others skip the search.
+            let mut has = vec![0u64; (n * n).div_ceil(64)];
+            for &(k, _) in &summed {
+                has[k / 64] |= 1 << (k % 64);
+            }
+            (g.acc, summed, has)
         })
         .collect();
     // The gathered radiance over the solid angle gathered, so a constant comes back exactly
     // (a texel no piece reached, not met in practice, takes the pixel under its centre).
     super::finish(env, bright, n, |face, k| {
-        let (acc, pieces) = &faces[face];
+        let (acc, pieces, has) = &faces[face];
         let t = &acc[k];
-        let bright = match pieces.binary_search_by_key(&k, |&(k, _)| k) {
-            Ok(j) => pieces[j].1,
-            Err(_) => [0.0; 3],
+        let found = (has[k / 64] >> (k % 64)) & 1 == 1;
+        let bright = match found.then(|| pieces.binary_search_by_key(&k, |&(k, _)| k)) {
+            Some(Ok(j)) => pieces[j].1,
+            _ => [0.0; 3],
         };
         (t[3] > 0.0).then(|| {
             (
