@@ -357,14 +357,12 @@ impl Texel {
             let m2 = m * m;
             let fc = m2 * m2 * m;
             // A select, not a multiplication by 0: outside the valid range `weight` may be
-            // infinite (its denominator can vanish for n.l < 0).
+            // infinite (its denominator can vanish for n.l < 0). An invalid lane then adds
+            // +0 to sums that are never -0, which leaves them as they are.
             let valid = vh > 0.0 && nl > 0.0;
-            acc.a[j] += if valid {
-                w[j] * (1.0 - fc) * weight
-            } else {
-                0.0
-            };
-            acc.b[j] += if valid { w[j] * fc * weight } else { 0.0 };
+            let weight = if valid { weight } else { 0.0 };
+            acc.a[j] += w[j] * (1.0 - fc) * weight;
+            acc.b[j] += w[j] * fc * weight;
         }
     }
 }
