@@ -535,10 +535,22 @@ impl NodeGrid {
         (i0 as usize + 1 - POINTS / 2, w)
     }
 
-    /// The interpolated value at face coordinates `(sc, tc)` of `face` (inside the face).
-    fn at(&self, face: usize, sc: f32, tc: f32) -> DVec3 {
+    /// [`Self::weights`] at the texel centres of a face `size` wide, by column (or row).
+    fn texel_weights(&self, size: usize) -> Vec<(usize, [f64; POINTS])> {
+        (0..size)
+            .map(|x| self.weights(cube::texel_coord(size, x)))
+            .collect()
+    }
+
+    /// The interpolated value on `face` between the nodes and weights `(x0, wx)` of a
+    /// column and `(y0, wy)` of a row (from [`Self::weights`]).
+    fn at(
+        &self,
+        face: usize,
+        &(x0, wx): &(usize, [f64; POINTS]),
+        &(y0, wy): &(usize, [f64; POINTS]),
+    ) -> DVec3 {
         let w = self.m + 2 * MARGIN;
-        let ((x0, wx), (y0, wy)) = (self.weights(sc), self.weights(tc));
         let mut sum = DVec3::ZERO;
         for (b, wyb) in wy.iter().enumerate() {
             let row = (face * w + y0 + b) * w + x0;
@@ -674,10 +686,15 @@ fn run_level(
     let fixed = (!method.per_texel_rotation).then(|| sets((0.0, 0.0)));
     // Nodes need one point set for all (the grid is off under per-texel rotation).
     let nodes = match &fixed {
-        Some([full, _]) if grid < size && !subset_only => Some(NodeGrid::new(grid, |d| {
-            let (t, b) = tangents(d);
-            full.weighted_mean(src.dim, [t, b, d])
-        })),
+        Some([full, _]) if grid < size && !subset_only => {
+            let g = NodeGrid::new(grid, |d| {
+                let (t, b) = tangents(d);
+                full.weighted_mean(src.dim, [t, b, d])
+            });
+            // The weights of a texel column (or row), shared by every texel in it.
+            let w = g.texel_weights(size);
+            Some((g, w))
+        }
         _ => None,
     };
     let term = BrightTerm::new(src.bright, src.source, lobe, alpha);
@@ -703,7 +720,9 @@ fn run_level(
                 );
                 let d = cube::face_point(face, sc, tc).normalize();
                 // Before the bright set: interpolated from the nodes where there is a grid.
-                let interpolated = nodes.as_ref().map(|g| g.at(face, sc, tc));
+                let interpolated = nodes
+                    .as_ref()
+                    .map(|(g, w)| g.at(face, &w[k % size], &w[k / size]));
                 let texel = |v: DVec3, bright: Vec3| v.max(DVec3::ZERO).as_vec3() + bright;
                 let subset = in_estimate_subset(i, size);
                 if let Some(p) = pilot.filter(|_| subset).and_then(|p| p.get(n, i)) {
