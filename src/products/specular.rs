@@ -997,7 +997,7 @@ mod tests {
         let grid = NodeGrid { m, values };
         for f in 0..6 {
             for (sc, tc) in [(-0.999, 0.3), (0.0, 0.0), (0.97, -0.999), (0.42, 0.999)] {
-                let got = grid.at(f, sc, tc).x;
+                let got = grid.at(f, &grid.weights(sc), &grid.weights(tc)).x;
                 let want = p(sc as f64, tc as f64) * (f + 1) as f64;
                 assert!(
                     (got - want).abs() < 1e-9 * want.abs().max(1.0),
