@@ -890,8 +890,33 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
         let filters = p.contains(Products::SPECULAR)
             || p.contains(Products::SHEEN)
             || p.contains(Products::IRRADIANCE);
+        // Without the skybox product its chain is read only by the levels that copy it.
+        let copied = if p.contains(Products::SKYBOX) {
+            Some(1)
+        } else {
+            [
+                (
+                    Lobe::Ggx,
+                    p.contains(Products::SPECULAR),
+                    opts.specular_plan(),
+                ),
+                (
+                    Lobe::Charlie,
+                    p.contains(Products::SHEEN),
+                    opts.sheen_plan(),
+                ),
+            ]
+            .into_iter()
+            .filter(|(_, baked, _)| *baked)
+            .flat_map(|(lobe, _, plan)| {
+                plan.into_iter()
+                    .filter(move |l| specular::copies_skybox(lobe, l.roughness, l.samples))
+                    .map(|l| l.size)
+            })
+            .min()
+        };
         let (skybox_chain, dim_chain) = rayon::join(
-            || r.skybox.mip_chain(),
+            || r.skybox.mip_chain_to(copied.unwrap_or(usize::MAX)),
             || filters.then(|| r.dim.mip_chain()),
         );
         (Some(bright), Some(skybox_chain), dim_chain)

@@ -302,8 +302,14 @@ impl Cube {
 
     /// This level followed by its box-filtered mips, halving down to 1 texel.
     pub fn mip_chain(self) -> Vec<Cube> {
+        self.mip_chain_to(1)
+    }
+
+    /// This level followed by its box-filtered mips, halving until a level is at most `min`
+    /// wide.
+    pub fn mip_chain_to(self, min: usize) -> Vec<Cube> {
         let mut chain = vec![self];
-        while chain.last().is_some_and(|c| c.size > 1) {
+        while chain.last().is_some_and(|c| c.size > min.max(1)) {
             let next = chain.last().map(|c| c.downsample((c.size / 2).max(1)));
             chain.extend(next);
         }

@@ -658,12 +658,17 @@ fn run_level(
     whole: Option<Option<&Pilot>>,
 ) -> (Option<Cube>, Estimate, Option<Pilot>) {
     if copies_skybox(lobe, roughness, samples) {
-        let c = src
-            .skybox
-            .iter()
-            .find(|c| c.size == size)
-            .cloned()
-            .unwrap_or_else(|| src.skybox[0].downsample(size));
+        let c = match src.skybox.iter().find(|c| c.size == size) {
+            // Copied in parallel: level 0 is megabytes of fresh pages.
+            Some(c) => {
+                use rayon::prelude::*;
+                Cube {
+                    size,
+                    data: c.data.par_iter().copied().collect(),
+                }
+            }
+            None => src.skybox[0].downsample(size),
+        };
         return (Some(c), Estimate::default(), None);
     }
     let subset_only = whole.is_none();
