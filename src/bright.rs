@@ -66,57 +66,85 @@ pub struct Tile {
     pub energy: Vec3,
     /// Per channel `c`: `Σ L_c ω dir` (so `moment[c] . d = Σ L_c ω (d . dir)`).
     pub moment: [Vec3; 3],
+    /// The tile's `TILE / 2`-pixel quarters that hold bright pixels, summarised the same way
+    /// (for lobes too near the tile to see it as one point but far from a quarter); their
+    /// pixels together are the tile's. Empty in a quarter itself.
+    pub quarters: Vec<Tile>,
 }
 
 impl BrightSet {
-    /// The bright pixels grouped into [`TILE`]-pixel squares of the `width x height` source.
+    /// The bright pixels grouped into [`TILE`]-pixel squares of the `width x height` source,
+    /// each with its quarters.
     fn make_tiles(&self, width: usize, height: usize) -> Vec<Tile> {
-        let mut groups: std::collections::BTreeMap<(usize, usize), Vec<u32>> = Default::default();
-        for (k, p) in self.pixels.iter().enumerate() {
-            groups
-                .entry((p.row / TILE, p.col / TILE))
-                .or_default()
-                .push(k as u32);
-        }
-        let dtheta = std::f64::consts::PI / height as f64;
-        let dphi = 2.0 * std::f64::consts::PI / width as f64;
-        groups
-            .into_values()
+        self.group(&(0..self.pixels.len() as u32).collect::<Vec<_>>(), TILE)
+            .into_iter()
             .map(|pixels| {
-                let (mut centre, mut energy) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
-                let mut moment = [glam::DVec3::ZERO; 3];
-                for &k in &pixels {
-                    let p = &self.pixels[k as usize];
-                    let e = p.radiance.as_dvec3() * p.solid_angle as f64;
-                    let dir = p.dir.as_dvec3();
-                    centre += dir * (luminance(e.as_vec3().to_array()) + 1e-30);
-                    energy += e;
-                    for c in 0..3 {
-                        moment[c] += dir * e[c];
-                    }
-                }
-                // A tile whose energy sums to zero takes its first pixel's direction.
-                let dir = centre.normalize_or(self.pixels[pixels[0] as usize].dir.as_dvec3());
-                // The farthest pixel centre, plus half of that pixel's diagonal.
-                let radius = pixels
-                    .iter()
-                    .map(|&k| {
-                        let p = &self.pixels[k as usize];
-                        let (t0, t1) = equirect::row_theta(height, p.row);
-                        let half =
-                            0.5 * (dtheta.powi(2) + (dphi * t0.sin().max(t1.sin())).powi(2)).sqrt();
-                        p.dir.as_dvec3().dot(dir).clamp(-1.0, 1.0).acos() + half
-                    })
-                    .fold(0.0, f64::max);
-                Tile {
-                    pixels,
-                    dir: dir.as_vec3(),
-                    radius: radius as f32,
-                    energy: energy.as_vec3(),
-                    moment: moment.map(|m| m.as_vec3()),
-                }
+                let quarters = self
+                    .group(&pixels, TILE / 2)
+                    .into_iter()
+                    .map(|q| self.summarise(q, Vec::new(), width, height))
+                    .collect();
+                self.summarise(pixels, quarters, width, height)
             })
             .collect()
+    }
+
+    /// `pixels` (indices, in source order) grouped into `side`-pixel squares of the source
+    /// grid, in the squares' order (row, then column); each group in source order.
+    fn group(&self, pixels: &[u32], side: usize) -> Vec<Vec<u32>> {
+        let mut groups: std::collections::BTreeMap<(usize, usize), Vec<u32>> = Default::default();
+        for &k in pixels {
+            let p = &self.pixels[k as usize];
+            groups
+                .entry((p.row / side, p.col / side))
+                .or_default()
+                .push(k);
+        }
+        groups.into_values().collect()
+    }
+
+    /// A [`Tile`] of `pixels` with its `quarters`.
+    fn summarise(
+        &self,
+        pixels: Vec<u32>,
+        quarters: Vec<Tile>,
+        width: usize,
+        height: usize,
+    ) -> Tile {
+        let dtheta = std::f64::consts::PI / height as f64;
+        let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        let (mut centre, mut energy) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+        let mut moment = [glam::DVec3::ZERO; 3];
+        for &k in &pixels {
+            let p = &self.pixels[k as usize];
+            let e = p.radiance.as_dvec3() * p.solid_angle as f64;
+            let dir = p.dir.as_dvec3();
+            centre += dir * (luminance(e.as_vec3().to_array()) + 1e-30);
+            energy += e;
+            for c in 0..3 {
+                moment[c] += dir * e[c];
+            }
+        }
+        // A tile whose energy sums to zero takes its first pixel's direction.
+        let dir = centre.normalize_or(self.pixels[pixels[0] as usize].dir.as_dvec3());
+        // The farthest pixel centre, plus half of that pixel's diagonal.
+        let radius = pixels
+            .iter()
+            .map(|&k| {
+                let p = &self.pixels[k as usize];
+                let (t0, t1) = equirect::row_theta(height, p.row);
+                let half = 0.5 * (dtheta.powi(2) + (dphi * t0.sin().max(t1.sin())).powi(2)).sqrt();
+                p.dir.as_dvec3().dot(dir).clamp(-1.0, 1.0).acos() + half
+            })
+            .fold(0.0, f64::max);
+        Tile {
+            pixels,
+            dir: dir.as_vec3(),
+            radius: radius as f32,
+            energy: energy.as_vec3(),
+            moment: moment.map(|m| m.as_vec3()),
+            quarters,
+        }
     }
 
     /// Picks the pixels brighter than `factor` times the mean luminance, at most `max` of them.

@@ -175,14 +175,17 @@ struct BrightTerm<'a> {
     /// Per tile: a lobe centred where `d . tile.dir` is below this sees the tile as one point
     /// (GGX only; -2 where never).
     far: Vec<f32>,
-    /// Per tile, its pixels eight at a time for the GGX loop (empty for Charlie).
-    chunks: Vec<Vec<BrightChunk>>,
+    /// Per tile, the same for each of its quarters (GGX only).
+    far_quarters: Vec<Vec<f32>>,
+    /// Per tile and quarter, its pixels eight at a time for the GGX loop (empty for Charlie).
+    chunks: Vec<Vec<Vec<BrightChunk>>>,
 }
 
 /// Bright pixels per chunk of the GGX loop.
 const BRIGHT_LANES: usize = 8;
 
-/// Eight bright pixels of one tile, structure of arrays (padding lanes have no weight).
+/// Eight bright pixels of one tile's quarter, structure of arrays (padding lanes have no
+/// weight).
 #[derive(Clone, Copy, Default)]
 struct BrightChunk {
     x: [f32; BRIGHT_LANES],
@@ -192,6 +195,23 @@ struct BrightChunk {
     radiance: [[f32; BRIGHT_LANES]; 3],
     /// Index into the bright set's pixels (padding: 0, with no weight).
     pixel: [u32; BRIGHT_LANES],
+}
+
+impl BrightChunk {
+    /// The bright pixels `group` (at most eight).
+    fn of(bright: &BrightSet, group: &[u32]) -> Self {
+        let mut c = BrightChunk::default();
+        for (j, &k) in group.iter().enumerate() {
+            let p = &bright.pixels[k as usize];
+            (c.x[j], c.y[j], c.z[j]) = (p.dir.x, p.dir.y, p.dir.z);
+            c.omega[j] = p.solid_angle;
+            for ch in 0..3 {
+                c.radiance[ch][j] = p.radiance[ch];
+            }
+            c.pixel[j] = k;
+        }
+        c
+    }
 }
 
 /// A GGX lobe centred farther than this many tile radii beyond a tile sees it as one point
@@ -234,15 +254,17 @@ impl<'a> BrightTerm<'a> {
         while split > 1 && bright.pixels.len() * split * split > MAX_SUBCELLS {
             split -= 1;
         }
-        let far = bright
+        let far_of = |t: &Tile| match lobe {
+            Lobe::Ggx => ((FAR_TILE_RADII + 1.0) * t.radius)
+                .min(std::f32::consts::PI)
+                .cos(),
+            Lobe::Charlie => -2.0,
+        };
+        let far = bright.tiles.iter().map(far_of).collect();
+        let far_quarters = bright
             .tiles
             .iter()
-            .map(|t| match lobe {
-                Lobe::Ggx => ((FAR_TILE_RADII + 1.0) * t.radius)
-                    .min(std::f32::consts::PI)
-                    .cos(),
-                Lobe::Charlie => -2.0,
-            })
+            .map(|t| t.quarters.iter().map(far_of).collect())
             .collect();
         BrightTerm {
             bright,
@@ -257,25 +279,19 @@ impl<'a> BrightTerm<'a> {
                 Vec::new()
             },
             far,
+            far_quarters,
             chunks: match lobe {
                 Lobe::Ggx => bright
                     .tiles
                     .iter()
                     .map(|t| {
-                        t.pixels
-                            .chunks(BRIGHT_LANES)
-                            .map(|group| {
-                                let mut c = BrightChunk::default();
-                                for (j, &k) in group.iter().enumerate() {
-                                    let p = &bright.pixels[k as usize];
-                                    (c.x[j], c.y[j], c.z[j]) = (p.dir.x, p.dir.y, p.dir.z);
-                                    c.omega[j] = p.solid_angle;
-                                    for ch in 0..3 {
-                                        c.radiance[ch][j] = p.radiance[ch];
-                                    }
-                                    c.pixel[j] = k;
-                                }
-                                c
+                        t.quarters
+                            .iter()
+                            .map(|q| {
+                                q.pixels
+                                    .chunks(BRIGHT_LANES)
+                                    .map(|group| BrightChunk::of(bright, group))
+                                    .collect()
                             })
                             .collect()
                     })
@@ -324,24 +340,31 @@ impl<'a> BrightTerm<'a> {
                 sum += e;
                 continue;
             }
-            for ch in &self.chunks[t] {
-                let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
-                let mut refine = false;
-                for j in 0..BRIGHT_LANES {
-                    c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
-                    k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
-                    refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
+            for (q, (quarter, &far)) in tile.quarters.iter().zip(&self.far_quarters[t]).enumerate()
+            {
+                if let Some(e) = self.as_point(quarter, far, d) {
+                    sum += e;
+                    continue;
                 }
-                if refine {
+                for ch in &self.chunks[t][q] {
+                    let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
+                    let mut refine = false;
                     for j in 0..BRIGHT_LANES {
-                        if ch.omega[j] > 0.0 && self.refines(c[j]) {
-                            k[j] = self.refined(ch.pixel[j] as usize, d);
+                        c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                        k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
+                        refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
+                    }
+                    if refine {
+                        for j in 0..BRIGHT_LANES {
+                            if ch.omega[j] > 0.0 && self.refines(c[j]) {
+                                k[j] = self.refined(ch.pixel[j] as usize, d);
+                            }
                         }
                     }
-                }
-                for (a, r) in acc.iter_mut().zip(&ch.radiance) {
-                    for j in 0..BRIGHT_LANES {
-                        a[j] += r[j] * k[j];
+                    for (a, r) in acc.iter_mut().zip(&ch.radiance) {
+                        for j in 0..BRIGHT_LANES {
+                            a[j] += r[j] * k[j];
+                        }
                     }
                 }
             }
