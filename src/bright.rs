@@ -235,3 +235,60 @@ impl BrightSet {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tiles_quarters_hold_its_pixels_once_each_within_their_own_squares() {
+        // A bright blob across several tiles, with gaps.
+        let (w, h) = (128, 64);
+        let mut env = Environment::from_fn(w, h, |_| [1.0; 3]);
+        for r in 10..19 {
+            for c in (5..22).filter(|c| (r + c) % 3 != 0) {
+                env.pixels[r * w + c] = [1e5 + c as f32, 8e4, 6e4];
+            }
+        }
+        let set = BrightSet::select(&env, DEFAULT_FACTOR, DEFAULT_MAX);
+        assert!(set.tiles.len() > 2 && !set.pixels.is_empty());
+        let mut seen = vec![0; set.pixels.len()];
+        for t in &set.tiles {
+            let mut of_quarters: Vec<u32> =
+                t.quarters.iter().flat_map(|q| q.pixels.clone()).collect();
+            of_quarters.sort();
+            let mut of_tile = t.pixels.clone();
+            of_tile.sort();
+            assert_eq!(of_quarters, of_tile);
+            for q in &t.quarters {
+                assert!(q.quarters.is_empty());
+                let p0 = &set.pixels[q.pixels[0] as usize];
+                for &k in &q.pixels {
+                    let p = &set.pixels[k as usize];
+                    assert_eq!(
+                        (p.row / (TILE / 2), p.col / (TILE / 2)),
+                        (p0.row / (TILE / 2), p0.col / (TILE / 2))
+                    );
+                    // Every pixel centre lies within the quarter's radius of its centre.
+                    assert!(p.dir.dot(q.dir).clamp(-1.0, 1.0).acos() <= q.radius + 1e-6);
+                }
+                let e: Vec3 = q
+                    .pixels
+                    .iter()
+                    .map(|&k| {
+                        let p = &set.pixels[k as usize];
+                        p.radiance * p.solid_angle
+                    })
+                    .sum();
+                assert!((e - q.energy).abs().max_element() <= 1e-4 * q.energy.max_element());
+            }
+            for &k in &t.pixels {
+                seen[k as usize] += 1;
+            }
+        }
+        assert!(
+            seen.iter().all(|&n| n == 1),
+            "every bright pixel in one tile"
+        );
+    }
+}

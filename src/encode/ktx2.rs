@@ -378,3 +378,45 @@ pub fn decode_levels(
     }
     Ok((precision, channels, out))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cube::Cube;
+
+    #[test]
+    fn cube_chains_laid_out_in_place_match_the_general_encoder_byte_for_byte() {
+        // Values that clamp in every packed format, negatives, and a level smaller than a block.
+        let chain = Cube::from_fn(8, |f, x, y| {
+            let v = (f * 64 + y * 8 + x) as f32;
+            [v * 0.37 - 3.0, if x == 3 { 1e5 } else { v }, 0.001 * v]
+        })
+        .mip_chain();
+        for precision in [
+            Precision::Half,
+            Precision::Float32,
+            Precision::Rgb9e5,
+            Precision::B10g11r11,
+        ] {
+            let direct = encode_cube_chain(&chain, precision, None).unwrap();
+            let data = crate::encode::cube_levels_rgba(&chain);
+            let general = encode(
+                &ImageData {
+                    width: 8,
+                    height: 8,
+                    faces: 6,
+                    channels: 4,
+                    levels: &data,
+                },
+                precision,
+                None,
+            )
+            .unwrap();
+            assert!(
+                precision == Precision::Float32 || direct.1 > 0,
+                "{precision:?}: some values clamp"
+            );
+            assert_eq!(direct, general, "{precision:?}");
+        }
+    }
+}
