@@ -272,32 +272,29 @@ impl Cube {
             first[p] = first[p].min(first[p + 1]);
         }
         use rayon::prelude::*;
-        let faces: Vec<Vec<Rgb>> = (0..FACES)
-            .into_par_iter()
-            .map(|face| {
-                (0..m * m)
-                    .map(|p| {
-                        let (pc, pr) = (p % m, p / m);
-                        let mut a = [0.0f64; 4];
-                        for row in first[pr]..first[pr + 1] {
-                            for col in first[pc]..first[pc + 1] {
-                                let w = omega[row * n + col];
-                                let t = self.texel(face, col, row);
-                                for c in 0..3 {
-                                    a[c] += w * t[c] as f64;
-                                }
-                                a[3] += w;
+        let mut data = Vec::with_capacity(FACES * m * m);
+        data.resize(FACES * m * m, [0.0f32; 3]);
+        // Parent rows in parallel, written in place.
+        data.par_chunks_mut(m)
+            .enumerate()
+            .for_each(|(k, out)| {
+                let (face, pr) = (k / m, k % m);
+                for (pc, out) in out.iter_mut().enumerate() {
+                    let mut a = [0.0f64; 4];
+                    for row in first[pr]..first[pr + 1] {
+                        for col in first[pc]..first[pc + 1] {
+                            let w = omega[row * n + col];
+                            let t = self.texel(face, col, row);
+                            for c in 0..3 {
+                                a[c] += w * t[c] as f64;
                             }
+                            a[3] += w;
                         }
-                        [0, 1, 2].map(|c| (a[c] / a[3]) as f32)
-                    })
-                    .collect()
-            })
-            .collect();
-        Cube {
-            size: m,
-            data: faces.concat(),
-        }
+                    }
+                    *out = [0, 1, 2].map(|c| (a[c] / a[3]) as f32);
+                }
+            });
+        Cube { size: m, data }
     }
 
     /// This level followed by its box-filtered mips, halving down to 1 texel.
