@@ -275,25 +275,23 @@ impl Cube {
         let mut data = Vec::with_capacity(FACES * m * m);
         data.resize(FACES * m * m, [0.0f32; 3]);
         // Parent rows in parallel, written in place.
-        data.par_chunks_mut(m)
-            .enumerate()
-            .for_each(|(k, out)| {
-                let (face, pr) = (k / m, k % m);
-                for (pc, out) in out.iter_mut().enumerate() {
-                    let mut a = [0.0f64; 4];
-                    for row in first[pr]..first[pr + 1] {
-                        for col in first[pc]..first[pc + 1] {
-                            let w = omega[row * n + col];
-                            let t = self.texel(face, col, row);
-                            for c in 0..3 {
-                                a[c] += w * t[c] as f64;
-                            }
-                            a[3] += w;
+        data.par_chunks_mut(m).enumerate().for_each(|(k, out)| {
+            let (face, pr) = (k / m, k % m);
+            for (pc, out) in out.iter_mut().enumerate() {
+                let mut a = [0.0f64; 4];
+                for row in first[pr]..first[pr + 1] {
+                    for col in first[pc]..first[pc + 1] {
+                        let w = omega[row * n + col];
+                        let t = self.texel(face, col, row);
+                        for c in 0..3 {
+                            a[c] += w * t[c] as f64;
                         }
+                        a[3] += w;
                     }
-                    *out = [0, 1, 2].map(|c| (a[c] / a[3]) as f32);
                 }
-            });
+                *out = [0, 1, 2].map(|c| (a[c] / a[3]) as f32);
+            }
+        });
         Cube { size: m, data }
     }
 

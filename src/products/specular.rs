@@ -10,7 +10,8 @@
 //! - the *bright set* exactly: every bright source pixel's kernel integral, over sub-cells
 //!   where the lobe is narrow next to the pixel, divided by the kernel's exact normaliser;
 //!   GGX lobes far from a tile of bright pixels (more than [`FAR_TILE_RADII`] of its radii)
-//!   take the tile as one point at its energy centre.
+//!   take the tile as one point at its energy centre, and lobes nearer the tile but that far
+//!   from one of its 4x4-pixel quarters take the quarter so.
 //!
 //! Where a GGX lobe spans several texels, the sampled part is taken on a coarser grid of
 //! nodes on each face ([`node_grid`]: at least 2.5 nodes across the lobe's width `2 alpha`)
@@ -214,9 +215,10 @@ impl BrightChunk {
     }
 }
 
-/// A GGX lobe centred farther than this many tile radii beyond a tile sees it as one point
-/// at its energy centre: the kernel's relative curvature there (its tail falls as angle^-4)
-/// leaves an error below ~1e-3 of that tile's (already small) share.
+/// A GGX lobe centred farther than this many tile (or quarter) radii beyond a tile (or one
+/// of its quarters) sees it as one point at its energy centre: the kernel's relative
+/// curvature there (its tail falls as angle^-4) leaves an error below ~1e-3 of that tile's
+/// (already small) share.
 pub const FAR_TILE_RADII: f32 = 40.0;
 
 /// Most sub-cells kept for refining bright pixels next to a lobe (the split is coarsened
