@@ -520,6 +520,19 @@ impl Options {
         }
     }
 
+    /// The filtered chains this bake makes (specular, sheen), each with its lobe and plan.
+    pub(crate) fn baked_chains(&self) -> Vec<(Lobe, Vec<specular::LevelPlan>)> {
+        let p = self.products_to_bake();
+        let mut chains = Vec::new();
+        if p.contains(Products::SPECULAR) {
+            chains.push((Lobe::Ggx, self.specular_plan()));
+        }
+        if p.contains(Products::SHEEN) {
+            chains.push((Lobe::Charlie, self.sheen_plan()));
+        }
+        chains
+    }
+
     /// Solid angle of the sharpest importance sample the planned chains may draw (at their
     /// lobes' peaks, with the most samples a `--max-error` doubling reaches in practice: four
     /// times the plan); 0 when a filtered level reads the finest level whatever its sample.
@@ -528,15 +541,8 @@ impl Options {
         if !self.method().filtered {
             return 0.0;
         }
-        let p = self.products_to_bake();
         let mut finest = f64::INFINITY;
-        let mut chains = Vec::new();
-        if p.contains(Products::SPECULAR) {
-            chains.push((Lobe::Ggx, self.specular_plan()));
-        }
-        if p.contains(Products::SHEEN) {
-            chains.push((Lobe::Charlie, self.sheen_plan()));
-        }
+        let chains = self.baked_chains();
         // A preset's doublings (up to 4x its counts) still read at lod >= 0 (source_size keeps
         // one level in hand); --max-error may go much further.
         let headroom = if self.max_error.is_some() { 4.0 } else { 1.0 };
@@ -894,26 +900,14 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
         let copied = if p.contains(Products::SKYBOX) {
             Some(1)
         } else {
-            [
-                (
-                    Lobe::Ggx,
-                    p.contains(Products::SPECULAR),
-                    opts.specular_plan(),
-                ),
-                (
-                    Lobe::Charlie,
-                    p.contains(Products::SHEEN),
-                    opts.sheen_plan(),
-                ),
-            ]
-            .into_iter()
-            .filter(|(_, baked, _)| *baked)
-            .flat_map(|(lobe, _, plan)| {
-                plan.into_iter()
-                    .filter(move |l| specular::copies_skybox(lobe, l.roughness, l.samples))
-                    .map(|l| l.size)
-            })
-            .min()
+            opts.baked_chains()
+                .into_iter()
+                .flat_map(|(lobe, plan)| {
+                    plan.into_iter()
+                        .filter(move |l| specular::copies_skybox(lobe, l.roughness, l.samples))
+                        .map(|l| l.size)
+                })
+                .min()
         };
         let (skybox_chain, dim_chain) = rayon::join(
             || r.skybox.mip_chain_to(copied.unwrap_or(usize::MAX)),

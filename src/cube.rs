@@ -377,10 +377,11 @@ impl SeamlessChain {
         // Every level's faces padded at once.
         let mut faces: Vec<(&Cube, usize, &mut [glam::Vec4])> = Vec::new();
         let mut rest = &mut data[..];
-        for c in chain {
-            let (level, tail) = rest.split_at_mut(FACES * (c.size + 2).pow(2));
+        for (c, l) in chain.iter().zip(&levels) {
+            let face = l.stride * l.stride;
+            let (level, tail) = rest.split_at_mut(FACES * face);
             rest = tail;
-            for (f, out) in level.chunks_mut((c.size + 2).pow(2)).enumerate() {
+            for (f, out) in level.chunks_mut(face).enumerate() {
                 faces.push((c, f, out));
             }
         }

@@ -329,10 +329,7 @@ pub fn encode_cube_chain(
     let clamped: Vec<Result<u64>> = jobs
         .into_par_iter()
         .map(|(dst, texels)| {
-            let rgba: Vec<f32> = texels
-                .iter()
-                .flat_map(|p| [p[0], p[1], p[2], 1.0])
-                .collect();
+            let rgba = super::rgba(texels);
             let (bytes, c) = encode_level(precision, 4, (texels.len(), 1, 1), &rgba)?;
             dst.copy_from_slice(&bytes);
             Ok(c)

@@ -109,14 +109,14 @@ impl ImageData<'_> {
 /// Flattens cube levels to RGBA floats (alpha 1), as KTX2's RGBA formats store them.
 pub fn cube_levels_rgba(levels: &[crate::cube::Cube]) -> Vec<Vec<f32>> {
     use rayon::prelude::*;
-    levels
-        .par_iter()
-        .map(|c| {
-            c.data
-                .iter()
-                .flat_map(|p| [p[0], p[1], p[2], 1.0])
-                .collect()
-        })
+    levels.par_iter().map(|c| rgba(&c.data)).collect()
+}
+
+/// RGB texels as RGBA floats (alpha 1).
+pub fn rgba(texels: &[crate::cube::Rgb]) -> Vec<f32> {
+    texels
+        .iter()
+        .flat_map(|p| [p[0], p[1], p[2], 1.0])
         .collect()
 }
 

@@ -41,42 +41,8 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
         .iter()
         .map(|t| (t, t.radius.min(std::f32::consts::PI).sin_cos()))
         .collect();
-    // The sums over the dim level for `GROUP` texels at once: each texel's sums take the
-    // same additions in the same order as one texel alone (a texel below a source texel's
-    // horizon adds +0, which leaves its non-negative sums as they are), but the groups'
-    // independent additions overlap instead of waiting on one another.
-    let texel_dir = |i: usize| {
-        let (face, rem) = (i / (size * size), i % (size * size));
-        cube::texel_dir(face, size, rem % size, rem / size)
-    };
-    let total = FACES * size * size;
-    let dim: Vec<Vec3> = {
-        use rayon::prelude::*;
-        let groups: Vec<[Vec3; GROUP]> = (0..total.div_ceil(GROUP))
-            .into_par_iter()
-            .map(|g| {
-                let ds: [Vec3; GROUP] =
-                    std::array::from_fn(|j| texel_dir((g * GROUP + j).min(total - 1)));
-                let (mut acc, mut wsum) = ([[0.0f64; 3]; GROUP], [0.0f64; GROUP]);
-                for &(dir, om, rad) in &texels {
-                    let r = rad.as_dvec3();
-                    for j in 0..GROUP {
-                        let c = ds[j].dot(dir);
-                        let w = if c > 0.0 { (c * om) as f64 } else { 0.0 };
-                        acc[j][0] += r.x * w;
-                        acc[j][1] += r.y * w;
-                        acc[j][2] += r.z * w;
-                        wsum[j] += w;
-                    }
-                }
-                std::array::from_fn(|j| (glam::DVec3::from_array(acc[j]) / wsum[j]).as_vec3())
-            })
-            .collect();
-        groups.into_iter().flatten().take(total).collect()
-    };
-    Cube::from_fn(size, |face, col, row| {
-        let d = cube::texel_dir(face, size, col, row);
-        let mut e = dim[(face * size + row) * size + col];
+    // `e` (a texel's dim part) plus the bright set's, at direction `d`.
+    let with_bright = |d: Vec3, mut e: Vec3| {
         for &(t, (sin_r, cos_r)) in &tiles {
             let c = d.dot(t.dir).clamp(-1.0, 1.0);
             // cos of the angle from d to the tile's farthest and nearest points.
@@ -98,5 +64,42 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
             }
         }
         e.to_array()
-    })
+    };
+    // The sums over the dim level for `GROUP` texels at once: each texel's sums take the
+    // same additions in the same order as one texel alone (a texel below a source texel's
+    // horizon adds +0, which leaves its non-negative sums as they are), but the groups'
+    // independent additions overlap instead of waiting on one another.
+    let texel_dir = |i: usize| {
+        let (face, rem) = (i / (size * size), i % (size * size));
+        cube::texel_dir(face, size, rem % size, rem / size)
+    };
+    let total = FACES * size * size;
+    use rayon::prelude::*;
+    let groups: Vec<[cube::Rgb; GROUP]> = (0..total.div_ceil(GROUP))
+        .into_par_iter()
+        .map(|g| {
+            let ds: [Vec3; GROUP] =
+                std::array::from_fn(|j| texel_dir((g * GROUP + j).min(total - 1)));
+            let (mut acc, mut wsum) = ([[0.0f64; 3]; GROUP], [0.0f64; GROUP]);
+            for &(dir, om, rad) in &texels {
+                let r = rad.as_dvec3();
+                for j in 0..GROUP {
+                    let c = ds[j].dot(dir);
+                    let w = if c > 0.0 { (c * om) as f64 } else { 0.0 };
+                    acc[j][0] += r.x * w;
+                    acc[j][1] += r.y * w;
+                    acc[j][2] += r.z * w;
+                    wsum[j] += w;
+                }
+            }
+            std::array::from_fn(|j| {
+                let dim = (glam::DVec3::from_array(acc[j]) / wsum[j]).as_vec3();
+                with_bright(ds[j], dim)
+            })
+        })
+        .collect();
+    Cube {
+        size,
+        data: groups.into_iter().flatten().take(total).collect(),
+    }
 }
