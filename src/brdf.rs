@@ -45,6 +45,23 @@ pub fn specular_kernel_lane(c: f32, alpha: f32) -> f32 {
     }
 }
 
+/// [`specular_kernel`] at `0 < c < 1` with its first and second derivatives in `c`.
+#[inline(always)]
+pub fn specular_kernel_taylor(c: f32, alpha: f32) -> [f32; 3] {
+    let a2 = (alpha * alpha).max((ALPHA_MIN * ALPHA_MIN) as f32);
+    let k = a2 / std::f32::consts::PI;
+    // t = 1 - (n.h)^2 (1 - a2) falls along c at the rate b.
+    let t = 0.5 * (1.0 - c) + 0.5 * (1.0 + c) * a2;
+    let b = 0.5 * (1.0 - a2);
+    let i1 = 1.0 / t;
+    let i2 = i1 * i1;
+    [
+        k * i2 * c,
+        k * i2 * (1.0 + 2.0 * b * c * i1),
+        k * i2 * i1 * b * (4.0 + 6.0 * b * c * i1),
+    ]
+}
+
 /// `∫ D(h) max(n.l, 0) dl` over the sphere for `n = v` (4 at alpha 0, 1 at alpha 1).
 ///
 /// Substituting the GGX CDF `cos²θh = (1-u)/(1+(α²-1)u)` makes it `4 ∫ (2cos²θh - 1)⁺ du`,
@@ -184,6 +201,30 @@ pub enum Lobe {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_kernels_taylor_terms_match_central_differences_of_d_ggx() {
+        // The kernel from D itself: D(n.h) n.l with (n.h)^2 = (1 + c) / 2.
+        let kernel = |c: f64, a: f64| d_ggx(((1.0 + c) / 2.0).sqrt(), a) * c;
+        for alpha in [0.04f32, 0.16, 0.36, 1.0] {
+            let a = alpha as f64;
+            for c in [0.05f32, 0.3, 0.7, 0.9, 0.98] {
+                let [k0, k1, k2] = specular_kernel_taylor(c, alpha);
+                let (x, h) = (c as f64, 1e-4);
+                let want = [
+                    kernel(x, a),
+                    (kernel(x + h, a) - kernel(x - h, a)) / (2.0 * h),
+                    (kernel(x + h, a) - 2.0 * kernel(x, a) + kernel(x - h, a)) / (h * h),
+                ];
+                for (got, want) in [k0, k1, k2].into_iter().zip(want) {
+                    assert!(
+                        (got as f64 - want).abs() <= 1e-3 * want.abs() + 1e-6,
+                        "alpha {alpha}, c {c}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_branch_free_specular_kernel_gives_the_same_bits() {

@@ -66,6 +66,12 @@ pub struct Tile {
     pub energy: Vec3,
     /// Per channel `c`: `Σ L_c ω dir` (so `moment[c] . d = Σ L_c ω (d . dir)`).
     pub moment: [Vec3; 3],
+    /// Per channel `c`: `Σ L_c ω (p - dir)` over the pixel centres `p`, the first moment
+    /// about `dir`.
+    pub first: [Vec3; 3],
+    /// Per channel `c`: `Σ L_c ω (p - dir)(p - dir)ᵀ`, the second moment about `dir`, as
+    /// `[xx, yy, zz, xy, xz, yz]`.
+    pub second: [[f32; 6]; 3],
     /// The tile's `TILE / 2`-pixel quarters that hold bright pixels, summarised the same way
     /// (for lobes too near the tile to see it as one point but far from a quarter); their
     /// pixels together are the tile's. Empty in a quarter itself.
@@ -137,12 +143,37 @@ impl BrightSet {
                 p.dir.as_dvec3().dot(dir).clamp(-1.0, 1.0).acos() + half
             })
             .fold(0.0, f64::max);
+        // The moments about the (rounded) centre the lobes read, in f64: they are small
+        // differences of large sums.
+        let (mut first, mut second) = ([glam::DVec3::ZERO; 3], [[0.0f64; 6]; 3]);
+        let centre = dir.as_vec3().as_dvec3();
+        for &k in &pixels {
+            let p = &self.pixels[k as usize];
+            let e = p.radiance.as_dvec3() * p.solid_angle as f64;
+            let o = p.dir.as_dvec3() - centre;
+            let outer = [
+                o.x * o.x,
+                o.y * o.y,
+                o.z * o.z,
+                o.x * o.y,
+                o.x * o.z,
+                o.y * o.z,
+            ];
+            for c in 0..3 {
+                first[c] += o * e[c];
+                for j in 0..6 {
+                    second[c][j] += outer[j] * e[c];
+                }
+            }
+        }
         Tile {
             pixels,
             dir: dir.as_vec3(),
             radius: radius as f32,
             energy: energy.as_vec3(),
             moment: moment.map(|m| m.as_vec3()),
+            first: first.map(|m| m.as_vec3()),
+            second: second.map(|m| m.map(|v| v as f32)),
             quarters,
         }
     }

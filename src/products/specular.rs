@@ -173,13 +173,52 @@ struct BrightTerm<'a> {
     near: (f32, f32),
     split: usize,
     subcells: Vec<(Vec3, f32)>,
-    /// Per tile: a lobe centred where `d . tile.dir` is below this sees the tile as one point
-    /// (GGX only; -2 where never).
-    far: Vec<f32>,
-    /// Per tile, the same for each of its quarters (GGX only).
+    /// Per tile, for each of its quarters: a lobe centred where `d . quarter.dir` is below
+    /// this sees the quarter as one point (GGX only).
     far_quarters: Vec<Vec<f32>>,
     /// Per tile and quarter, its pixels eight at a time for the GGX loop (empty for Charlie).
     chunks: Vec<Vec<Vec<BrightChunk>>>,
+    /// The tiles eight at a time for the GGX loop (empty for Charlie).
+    tile_chunks: Vec<TileChunk>,
+}
+
+/// Eight tiles' summaries, structure of arrays, for the lobes that see them as points
+/// (padding lanes have no energy and are always far).
+#[derive(Clone, Copy, Default)]
+struct TileChunk {
+    x: [f32; BRIGHT_LANES],
+    y: [f32; BRIGHT_LANES],
+    z: [f32; BRIGHT_LANES],
+    /// A lobe centred where `d . dir` is below this sees the tile as one point.
+    far: [f32; BRIGHT_LANES],
+    energy: [[f32; BRIGHT_LANES]; 3],
+    /// Per channel, the first moment's components.
+    first: [[[f32; BRIGHT_LANES]; 3]; 3],
+    /// Per channel, the second moment's six entries.
+    second: [[[f32; BRIGHT_LANES]; 6]; 3],
+}
+
+impl TileChunk {
+    /// The tiles `group` (at most eight) with their `far` bounds.
+    fn of(group: &[(&Tile, f32)]) -> Self {
+        let mut c = TileChunk {
+            far: [2.0; BRIGHT_LANES],
+            ..Default::default()
+        };
+        for (j, &(t, far)) in group.iter().enumerate() {
+            (c.x[j], c.y[j], c.z[j], c.far[j]) = (t.dir.x, t.dir.y, t.dir.z, far);
+            for ch in 0..3 {
+                c.energy[ch][j] = t.energy[ch];
+                for a in 0..3 {
+                    c.first[ch][a][j] = t.first[ch][a];
+                }
+                for a in 0..6 {
+                    c.second[ch][a][j] = t.second[ch][a];
+                }
+            }
+        }
+        c
+    }
 }
 
 /// Bright pixels per chunk of the GGX loop.
@@ -216,10 +255,11 @@ impl BrightChunk {
 }
 
 /// A GGX lobe centred farther than this many tile (or quarter) radii beyond a tile (or one
-/// of its quarters) sees it as one point at its energy centre: the kernel's relative
-/// curvature there (its tail falls as angle^-4) leaves an error below ~1e-3 of that tile's
-/// (already small) share.
-pub const FAR_TILE_RADII: f32 = 40.0;
+/// of its quarters) sees it as one point at its energy centre, with the kernel's second-order
+/// Taylor terms over the tile's first and second moments: the third-order rest leaves an
+/// error below 1e-3 of that tile's share (the test
+/// `far_tiles_seen_as_points_with_their_moments_are_within_1e_3_of_their_pixels`).
+pub const FAR_TILE_RADII: f32 = 12.0;
 
 /// Most sub-cells kept for refining bright pixels next to a lobe (the split is coarsened
 /// for very large bright sets).
@@ -256,13 +296,24 @@ impl<'a> BrightTerm<'a> {
         while split > 1 && bright.pixels.len() * split * split > MAX_SUBCELLS {
             split -= 1;
         }
+        // A tile is a point only beyond its far radii and where none of its pixels would be
+        // refined (the point stands for the pixel centres).
+        let refined_within = if split > 1 { near.0.acos() } else { 0.0 };
         let far_of = |t: &Tile| match lobe {
             Lobe::Ggx => ((FAR_TILE_RADII + 1.0) * t.radius)
+                .max(refined_within + t.radius)
                 .min(std::f32::consts::PI)
                 .cos(),
             Lobe::Charlie => -2.0,
         };
-        let far = bright.tiles.iter().map(far_of).collect();
+        let tile_chunks = match lobe {
+            Lobe::Ggx => {
+                let tiles: Vec<(&Tile, f32)> =
+                    bright.tiles.iter().map(|t| (t, far_of(t))).collect();
+                tiles.chunks(BRIGHT_LANES).map(TileChunk::of).collect()
+            }
+            Lobe::Charlie => Vec::new(),
+        };
         let far_quarters = bright
             .tiles
             .iter()
@@ -280,8 +331,8 @@ impl<'a> BrightTerm<'a> {
             } else {
                 Vec::new()
             },
-            far,
             far_quarters,
+            tile_chunks,
             chunks: match lobe {
                 Lobe::Ggx => bright
                     .tiles
@@ -337,81 +388,117 @@ impl<'a> BrightTerm<'a> {
     fn eval_ggx(&self, d: Vec3) -> Vec3 {
         let mut sum = Vec3::ZERO;
         let mut acc = [[0.0f32; BRIGHT_LANES]; 3];
-        for (t, (tile, &far)) in self.bright.tiles.iter().zip(&self.far).enumerate() {
-            if let Some(e) = self.as_point(tile, far, d) {
-                sum += e;
-                continue;
+        let mut points = [[0.0f32; BRIGHT_LANES]; 3];
+        let dd = outer(d);
+        for (i, tc) in self.tile_chunks.iter().enumerate() {
+            // The far tiles, eight at a time ([`Self::as_point`] lane by lane); the near ones
+            // are marked for their quarters.
+            let mut near = [false; BRIGHT_LANES];
+            for j in 0..BRIGHT_LANES {
+                let c = d.x * tc.x[j] + d.y * tc.y[j] + d.z * tc.z[j];
+                let [k0, k1, k2] = brdf::specular_kernel_taylor(c, self.shape);
+                near[j] = c >= tc.far[j];
+                let seen = !near[j] && c > 0.0;
+                for ch in 0..3 {
+                    let f = &tc.first[ch];
+                    let s = &tc.second[ch];
+                    let first = d.x * f[0][j] + d.y * f[1][j] + d.z * f[2][j];
+                    let second = ((dd[0] * s[0][j] + dd[1] * s[1][j]) + (dd[2] * s[2][j]))
+                        + ((dd[3] * s[3][j] + dd[4] * s[4][j]) + (dd[5] * s[5][j]));
+                    let e = (tc.energy[ch][j] * k0 + k1 * first + 0.5 * k2 * second).max(0.0);
+                    points[ch][j] += if seen { e } else { 0.0 };
+                }
             }
-            for (q, (quarter, &far)) in tile.quarters.iter().zip(&self.far_quarters[t]).enumerate()
-            {
-                if let Some(e) = self.as_point(quarter, far, d) {
-                    sum += e;
-                    continue;
-                }
-                for ch in &self.chunks[t][q] {
-                    let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
-                    let mut refine = false;
-                    for j in 0..BRIGHT_LANES {
-                        c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
-                        k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
-                        refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
-                    }
-                    if refine {
-                        for j in 0..BRIGHT_LANES {
-                            if ch.omega[j] > 0.0 && self.refines(c[j]) {
-                                k[j] = self.refined(ch.pixel[j] as usize, d);
-                            }
-                        }
-                    }
-                    for (a, r) in acc.iter_mut().zip(&ch.radiance) {
-                        for j in 0..BRIGHT_LANES {
-                            a[j] += r[j] * k[j];
-                        }
-                    }
-                }
+            for (j, _) in near.iter().enumerate().filter(|(_, &n)| n) {
+                let t = i * BRIGHT_LANES + j;
+                self.near_tile(t, d, &dd, &mut sum, &mut acc);
             }
         }
         let lanes = |a: &[f32; BRIGHT_LANES]| {
             ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
         };
-        (sum + Vec3::new(lanes(&acc[0]), lanes(&acc[1]), lanes(&acc[2]))) / self.norm
+        let points = Vec3::new(lanes(&points[0]), lanes(&points[1]), lanes(&points[2]));
+        let pixels = Vec3::new(lanes(&acc[0]), lanes(&acc[1]), lanes(&acc[2]));
+        (points + sum + pixels) / self.norm
+    }
+
+    /// Tile `t`'s quarters for a lobe at `d` too near to see the tile as a point: each far
+    /// quarter as a point (added to `sum`), the others' pixels eight at a time (into `acc`).
+    #[inline(always)]
+    fn near_tile(
+        &self,
+        t: usize,
+        d: Vec3,
+        dd: &[f32; 6],
+        sum: &mut Vec3,
+        acc: &mut [[f32; BRIGHT_LANES]; 3],
+    ) {
+        let tile = &self.bright.tiles[t];
+        for (q, (quarter, &far)) in tile.quarters.iter().zip(&self.far_quarters[t]).enumerate() {
+            if let Some(e) = self.as_point(quarter, far, d, dd) {
+                *sum += e;
+                continue;
+            }
+            for ch in &self.chunks[t][q] {
+                let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
+                let mut refine = false;
+                for j in 0..BRIGHT_LANES {
+                    c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                    k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
+                    refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
+                }
+                if refine {
+                    for j in 0..BRIGHT_LANES {
+                        if ch.omega[j] > 0.0 && self.refines(c[j]) {
+                            k[j] = self.refined(ch.pixel[j] as usize, d);
+                        }
+                    }
+                }
+                for (a, r) in acc.iter_mut().zip(&ch.radiance) {
+                    for j in 0..BRIGHT_LANES {
+                        a[j] += r[j] * k[j];
+                    }
+                }
+            }
+        }
     }
 
     /// [`Self::eval`] pixel by pixel (the Charlie lobe).
     fn eval_scalar(&self, d: Vec3) -> Vec3 {
         let mut sum = Vec3::ZERO;
-        for (tile, &far) in self.bright.tiles.iter().zip(&self.far) {
-            if let Some(e) = self.as_point(tile, far, d) {
-                sum += e;
+        for &k in self.bright.tiles.iter().flat_map(|t| &t.pixels) {
+            let k = k as usize;
+            let p = &self.bright.pixels[k];
+            let c = d.dot(p.dir);
+            let refine = self.refines(c);
+            if c <= 0.0 && !refine {
                 continue;
             }
-            for &k in &tile.pixels {
-                let k = k as usize;
-                let p = &self.bright.pixels[k];
-                let c = d.dot(p.dir);
-                let refine = self.refines(c);
-                if c <= 0.0 && !refine {
-                    continue;
-                }
-                let k_int = if refine {
-                    self.refined(k, d)
-                } else {
-                    self.kernel(c) * p.solid_angle
-                };
-                sum += p.radiance * k_int;
-            }
+            let k_int = if refine {
+                self.refined(k, d)
+            } else {
+                self.kernel(c) * p.solid_angle
+            };
+            sum += p.radiance * k_int;
         }
         sum / self.norm
     }
 
-    /// A tile's contribution as one point at its energy centre, where the lobe at `d` is far
-    /// enough from it (`d . tile.dir < far`); `None` where its pixels are taken one by one.
+    /// A tile's GGX contribution from its moments, where the lobe at `d` is far enough from
+    /// it (`d . tile.dir < far`); `None` where its pixels are taken one by one. `dd` is
+    /// [`outer`] of `d`.
     #[inline(always)]
-    fn as_point(&self, tile: &Tile, far: f32, d: Vec3) -> Option<Vec3> {
+    fn as_point(&self, tile: &Tile, far: f32, d: Vec3, dd: &[f32; 6]) -> Option<Vec3> {
         let c = d.dot(tile.dir);
         (c < far).then(|| {
             if c > 0.0 {
-                tile.energy * self.kernel(c)
+                // Σ w K(d . p) with d . p = c + d . (p - dir), to second order.
+                let [k0, k1, k2] = brdf::specular_kernel_taylor(c, self.shape);
+                let e = Vec3::from_array(std::array::from_fn(|ch| {
+                    let q: f32 = (0..6).map(|j| tile.second[ch][j] * dd[j]).sum();
+                    tile.energy[ch] * k0 + k1 * d.dot(tile.first[ch]) + 0.5 * k2 * q
+                }));
+                e.max(Vec3::ZERO)
             } else {
                 Vec3::ZERO
             }
@@ -433,6 +520,19 @@ impl<'a> BrightTerm<'a> {
             .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
             .sum::<f32>()
     }
+}
+
+/// `d dᵀ` as `[xx, yy, zz, 2xy, 2xz, 2yz]`, so `dᵀ S d` is its dot with a [`Tile::second`].
+#[inline(always)]
+fn outer(d: Vec3) -> [f32; 6] {
+    [
+        d.x * d.x,
+        d.y * d.y,
+        d.z * d.z,
+        2.0 * d.x * d.y,
+        2.0 * d.x * d.z,
+        2.0 * d.y * d.z,
+    ]
 }
 
 /// What a level's filter reads.
@@ -1011,6 +1111,78 @@ pub fn linear_roughness(k: usize, levels: usize) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn far_tiles_seen_as_points_with_their_moments_are_within_1e_3_of_their_pixels() {
+        use crate::input::Environment;
+        // Bright regions of three shapes, coloured unevenly: a full window at the equator,
+        // a sparse scatter (tiles with gaps, whose centres are off their squares'), and a
+        // patch near the pole where pixels are far from square.
+        let (w, h) = (1024, 512);
+        let mut env = Environment::from_fn(w, h, |_| [0.5; 3]);
+        let mut light = |r: usize, c: usize| {
+            env.pixels[r * w + c] = [2e3 + 40.0 * (c % 7) as f32, 1.5e3 + 9.0 * r as f32, 1e3]
+        };
+        for r in 240..264 {
+            (100..124).for_each(|c| light(r, c));
+            (400..432)
+                .filter(|c| (r * 3 + c) % 5 < 2)
+                .for_each(|c| light(r, c));
+        }
+        for r in 3..12 {
+            (700..716).for_each(|c| light(r, c));
+        }
+        let set = BrightSet::select(&env, crate::bright::DEFAULT_FACTOR, 1 << 20);
+        assert!(set.tiles.len() > 20);
+        for alpha in [0.04f64, 0.16, 0.36, 0.64, 1.0] {
+            let term = BrightTerm::new(&set, (w, h), Lobe::Ggx, alpha);
+            let mut checked = 0;
+            let far = term.tile_chunks.iter().flat_map(|c| c.far);
+            let groups = set.tiles.iter().zip(far).chain(
+                set.tiles
+                    .iter()
+                    .zip(&term.far_quarters)
+                    .flat_map(|(t, f)| t.quarters.iter().zip(f.iter().copied())),
+            );
+            for (tile, far) in groups {
+                let (t, b) = tangents(tile.dir);
+                for step in [1.0f32, 1.5, 2.5, 4.0] {
+                    let angle = step * (FAR_TILE_RADII + 1.0) * tile.radius + 1e-4;
+                    // Lobes above the horizon of the whole tile.
+                    if angle + tile.radius >= 0.5 * std::f32::consts::PI {
+                        continue;
+                    }
+                    for k in 0..12 {
+                        let phi = k as f32 * std::f32::consts::PI / 6.0;
+                        let d = (tile.dir * angle.cos()
+                            + (t * phi.cos() + b * phi.sin()) * angle.sin())
+                        .normalize();
+                        let dd = outer(d);
+                        let got = term.as_point(tile, far, d, &dd).expect("a far lobe");
+                        let want = tile.pixels.iter().fold(DVec3::ZERO, |acc, &i| {
+                            let p = &set.pixels[i as usize];
+                            let c = d.as_dvec3().dot(p.dir.as_dvec3());
+                            let kernel = brdf::d_ggx(((1.0 + c) / 2.0).sqrt(), alpha) * c;
+                            acc + p.radiance.as_dvec3() * (p.solid_angle as f64 * kernel)
+                        });
+                        for ch in 0..3 {
+                            let err = (got[ch] as f64 - want[ch]).abs() / want[ch];
+                            assert!(
+                                err <= 1e-3,
+                                "alpha {alpha}, tile of {} px at {}, {step} x far: {} vs {} ({err:.1e})",
+                                tile.pixels.len(),
+                                tile.dir,
+                                got[ch],
+                                want[ch]
+                            );
+                        }
+                        checked += 1;
+                    }
+                }
+            }
+            assert!(checked > 1000, "{checked} lobes checked at alpha {alpha}");
+        }
+    }
 
     #[test]
     fn node_grid_interpolation_is_exact_for_quintic_polynomials_up_to_the_face_edges() {

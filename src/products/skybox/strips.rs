@@ -9,7 +9,7 @@
 //! side faces it is also cut at the texel columns' meridians, so only the texel rows' curves
 //! are taken where they cross its middle. Strips are at most half a texel and half a pixel
 //! wide, thinner near a polar face's axes (where texel edges run almost along them) and in
-//! columns that hold a bright pixel. The cost is one step per crossing. A texel divides by
+//! columns that hold a bright pixel in the rows the face reaches. The cost is one step per crossing. A texel divides by
 //! the solid angle it gathered, so a constant comes back exactly.
 
 use super::Resampled;
@@ -73,7 +73,8 @@ type BrightPieces = Vec<(usize, [f64; 3])>;
 struct Gather<'a> {
     env: &'a Environment,
     bright: &'a BrightSet,
-    /// Per source column: whether it holds a bright pixel (its strips are thinner).
+    /// Per source column: whether it holds a bright pixel in the face's rows (its strips are
+    /// thinner).
     bright_cols: &'a [bool],
     acc: Vec<[f64; 4]>,
     /// `(texel, radiance x solid angle)` of each piece of a bright pixel, in walk order.
@@ -303,10 +304,24 @@ fn gather_side(g: &mut Gather, rows: &RowBounds, n: usize, face: usize) {
 pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled {
     let (w, h, n) = (env.width, env.height, size);
     let rows = RowBounds::new(h);
-    let mut bright_cols = vec![false; w];
-    for p in &bright.pixels {
-        bright_cols[p.col] = true;
-    }
+    // Per face, the columns holding a bright pixel in the rows the face reaches (a row
+    // more on either side): a polar face lies within atan(sqrt 2) of its pole, a side face
+    // within 45 degrees of the equator.
+    let polar_rows = (h as f64 * 2f64.sqrt().atan() / PI).ceil() as usize + 1;
+    let bright_cols: Vec<Vec<bool>> = (0..FACES)
+        .map(|face| {
+            let reaches = |row: usize| match face {
+                2 => row < polar_rows,
+                3 => row + polar_rows >= h,
+                _ => row + 1 >= h / 4 && row <= h - h / 4,
+            };
+            let mut cols = vec![false; w];
+            for p in bright.pixels.iter().filter(|p| reaches(p.row)) {
+                cols[p.col] = true;
+            }
+            cols
+        })
+        .collect();
     let faces: Vec<(Vec<[f64; 4]>, BrightPieces, Vec<u64>)> = (0..FACES)
         .into_par_iter()
         .map(|face| {
@@ -318,7 +333,7 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
             let mut g = Gather {
                 env,
                 bright,
-                bright_cols: &bright_cols,
+                bright_cols: &bright_cols[face],
                 acc,
                 bright_pieces: Vec::new(),
             };
