@@ -754,26 +754,28 @@ pub fn filter_level(
     level_key: u64,
     pilot: Option<&Pilot>,
 ) -> (Cube, Estimate) {
-    let (cube, est, _) = run_level(level, grid, src, method, level_key, Some(pilot));
+    let (cube, est, _) = run_level(level, grid, src, method, level_key, Some(pilot), None);
     (cube.expect("every texel filtered"), est)
 }
 
 /// The estimated relative RMSE of sampling [`filter_level`] would report, from the texels of
 /// the estimate's subset alone (their mean standing in for the level's): a pilot, ~1.5 % of
-/// a large level's work.
+/// a large level's work. A `previous` pilot at half the count lends its values as this
+/// one's `E(N/2)` (the same point set).
 pub fn pilot_estimate(
     level: (Lobe, usize, f32, u32),
     src: &Sources,
     method: &Method,
     level_key: u64,
+    previous: Option<&Pilot>,
 ) -> Pilot {
-    run_level(level, level.1, src, method, level_key, None)
+    run_level(level, level.1, src, method, level_key, None, previous)
         .2
         .expect("a pilot's texels")
 }
 
 /// Filters a level (`whole`, with an optional pilot to reuse) or only its estimate subset
-/// (`None`: a pilot).
+/// (`None`: a pilot), taking `E(N/2)` from a `previous` pilot at half the count where given.
 fn run_level(
     (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
     grid: usize,
@@ -781,6 +783,7 @@ fn run_level(
     method: &Method,
     level_key: u64,
     whole: Option<Option<&Pilot>>,
+    previous: Option<&Pilot>,
 ) -> (Option<Cube>, Estimate, Option<Pilot>) {
     if copies_skybox(lobe, roughness, samples) {
         let c = match src.skybox.iter().find(|c| c.size == size) {
@@ -881,10 +884,14 @@ fn run_level(
                 if !subset {
                     return (texel(value, bright), None);
                 }
+                let half = match previous.and_then(|p| p.get(half, i)) {
+                    Some(t) => t.full,
+                    None => coarse.weighted_mean(src.dim, frame),
+                };
                 let sub = SubsetTexel {
                     index: i,
                     full: e,
-                    half: coarse.weighted_mean(src.dim, frame),
+                    half,
                     value,
                     bright,
                 };
@@ -1060,7 +1067,13 @@ pub fn filter_level_to_target(
             {
                 break; // met at this count before the grid was refined
             }
-            let p = pilot_estimate((key.0, key.1, key.2, n), src, method, level_key);
+            let p = pilot_estimate(
+                (key.0, key.1, key.2, n),
+                src,
+                method,
+                level_key,
+                pilot.as_ref(),
+            );
             let met = p.estimate <= goal;
             pilot = Some(p);
             if met {
