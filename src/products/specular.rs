@@ -611,8 +611,10 @@ pub const NODES_PER_WIDTH: f64 = 2.5;
 /// Nodes the interpolation reads on either axis (Lagrange of degree `POINTS - 1`).
 const POINTS: usize = 6;
 
-/// Nodes beyond each face edge, so every texel has [`POINTS`] nodes on either axis.
-const MARGIN: usize = POINTS / 2;
+/// Nodes beyond each face edge. A texel in the grid's interior reads the [`POINTS`] nodes
+/// centred on it; one within half a node of an edge reads them one node off centre, so two
+/// suffice.
+const MARGIN: usize = POINTS / 2 - 1;
 
 /// A level's sampled part at the nodes of an `m`-wide grid on each face (with [`MARGIN`]
 /// nodes past the edges, on the face's plane extended), read back by Lagrange interpolation
@@ -646,7 +648,11 @@ impl NodeGrid {
         let g = (c as f64 + 1.0) * 0.5 * self.m as f64 - 0.5 + MARGIN as f64;
         let i0 = g.floor();
         let t = g - i0;
-        let first = POINTS as f64 / 2.0 - 1.0;
+        // The stencil centred on the interval holding g, moved inside the nodes at the edges.
+        let centred = i0 as i64 + 1 - (POINTS / 2) as i64;
+        let last = (self.m + 2 * MARGIN - POINTS) as i64;
+        let start = centred.clamp(0, last);
+        let first = POINTS as f64 / 2.0 - 1.0 - (start - centred) as f64;
         let w = std::array::from_fn(|j| {
             let xj = j as f64 - first;
             (0..POINTS)
@@ -657,7 +663,7 @@ impl NodeGrid {
                 })
                 .product()
         });
-        (i0 as usize + 1 - POINTS / 2, w)
+        (start as usize, w)
     }
 
     /// [`Self::weights`] at the texel centres of a face `size` wide, by column (or row).
