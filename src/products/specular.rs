@@ -973,7 +973,13 @@ fn run_level(
         size,
         data: values.iter().map(|v| v.to_array()).collect(),
     };
-    (Some(cube), est, None)
+    // The subset's texels, for a run at this count on another grid or at twice it.
+    let texels = Pilot {
+        samples: n,
+        texels: subset,
+        estimate: est.sampling,
+    };
+    (Some(cube), est, Some(texels))
 }
 
 /// GGX alpha, or the Charlie lobe's, of perceptual roughness `r`.
@@ -1063,6 +1069,9 @@ pub fn filter_level_to_target(
     // Pilots on the estimate's texels find the count; the level is then filtered once (and
     // refined again in the rare case its own estimate, over the whole level's mean, misses).
     let mut pilot = None;
+    // The estimate subset of the last whole run: its texels serve a run at the same count
+    // (on a finer grid) and lend E(N/2) to one at twice it, as a pilot's would.
+    let mut last: Option<Pilot> = None;
     loop {
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
@@ -1087,14 +1096,23 @@ pub fn filter_level_to_target(
             }
             n = (n * 2).min(max);
         }
-        let (cube, est) = filter_level(
+        let at = |count: u32| {
+            [pilot.as_ref(), last.as_ref()]
+                .into_iter()
+                .flatten()
+                .find(|p| p.samples == count)
+        };
+        let (cube, est, texels) = run_level(
             (key.0, key.1, key.2, n),
             grid,
             src,
             method,
             level_key,
-            pilot.as_ref(),
+            Some(at(n)),
+            at(n / 2),
         );
+        let cube = cube.expect("every texel filtered");
+        last = texels;
         let refine_grid = grid < level.size && est.interpolation > est.sampling;
         if est.total() <= goal || copy || (n >= max && !refine_grid) {
             return (
