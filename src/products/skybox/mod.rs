@@ -53,7 +53,6 @@ fn finish(
     n: usize,
     texel: impl Fn(usize, usize) -> Option<(Rgb, Rgb)> + Sync,
 ) -> Resampled {
-    let (w, h) = (env.width, env.height);
     let mut sky = vec![[0.0f32; 3]; FACES * n * n];
     let mut dim = vec![[0.0f32; 3]; FACES * n * n];
     sky.par_iter_mut()
@@ -61,20 +60,37 @@ fn finish(
         .enumerate()
         .for_each(|(idx, (sky, dim))| {
             let (face, k) = (idx / (n * n), idx % (n * n));
-            (*sky, *dim) = texel(face, k).unwrap_or_else(|| {
-                let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
-                let (col, row) = equirect::dir_to_pixel(w, h, d);
-                let i = row * w + col;
-                let dim = if bright.mask[i] {
-                    [0.0; 3]
-                } else {
-                    env.pixels[i]
-                };
-                (env.pixels[i], dim)
-            });
+            (*sky, *dim) = texel(face, k).unwrap_or_else(|| unreached(env, bright, n, face, k));
         });
     Resampled {
         skybox: Cube { size: n, data: sky },
         dim: Cube { size: n, data: dim },
     }
+}
+
+/// [`finish`] for one face's `sky` and `dim` texels, in order (`texel(k)` as there).
+fn finish_face(
+    env: &Environment,
+    bright: &BrightSet,
+    (n, face): (usize, usize),
+    (sky, dim): (&mut [Rgb], &mut [Rgb]),
+    mut texel: impl FnMut(usize) -> Option<(Rgb, Rgb)>,
+) {
+    for (k, (sky, dim)) in sky.iter_mut().zip(dim.iter_mut()).enumerate() {
+        (*sky, *dim) = texel(k).unwrap_or_else(|| unreached(env, bright, n, face, k));
+    }
+}
+
+/// (skybox, dim) of a texel no piece reached: the pixel under its centre.
+fn unreached(env: &Environment, bright: &BrightSet, n: usize, face: usize, k: usize) -> (Rgb, Rgb) {
+    let (w, h) = (env.width, env.height);
+    let d = cube::texel_dir(face, n, k % n, k / n).as_dvec3();
+    let (col, row) = equirect::dir_to_pixel(w, h, d);
+    let i = row * w + col;
+    let dim = if bright.mask[i] {
+        [0.0; 3]
+    } else {
+        env.pixels[i]
+    };
+    (env.pixels[i], dim)
 }

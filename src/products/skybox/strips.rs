@@ -14,7 +14,7 @@
 
 use super::Resampled;
 use crate::bright::BrightSet;
-use crate::cube::{self, FACES};
+use crate::cube::{self, Cube, FACES};
 use crate::equirect;
 use crate::input::Environment;
 use rayon::prelude::*;
@@ -322,13 +322,27 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
             cols
         })
         .collect();
-    let faces: Vec<(Vec<[f64; 4]>, BrightPieces, Vec<u64>)> = (0..FACES)
-        .into_par_iter()
-        .map(|face| {
+    let (mut sky, mut dim) = (
+        vec![[0.0f32; 3]; FACES * n * n],
+        vec![[0.0f32; 3]; FACES * n * n],
+    );
+    // Each face's gather is finished as soon as it is walked, so its accumulators (four f64
+    // a texel) go back to this pool for the next face instead of six staying alive.
+    let pool = std::sync::Mutex::new(Vec::<Vec<[f64; 4]>>::new());
+    sky.par_chunks_mut(n * n)
+        .zip(dim.par_chunks_mut(n * n))
+        .enumerate()
+        .for_each(|(face, faces)| {
             // Written through before the walk: `vec![0.0; _]` would map the zero page, and
             // the walk's first add to each page would then fault again to copy it (with a
             // TLB flush on every core).
-            let mut acc = Vec::with_capacity(n * n);
+            let mut acc = pool
+                .lock()
+                .map(|mut p| p.pop())
+                .ok()
+                .flatten()
+                .unwrap_or_default();
+            acc.clear();
             acc.resize(n * n, [0.0f64; 4]);
             let mut g = Gather {
                 env,
@@ -351,29 +365,30 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
                     _ => summed.push((k, e)),
                 }
             }
-            // Which texels have pieces, so the others skip the search.
-            let mut has = vec![0u64; (n * n).div_ceil(64)];
-            for &(k, _) in &summed {
-                has[k / 64] |= 1 << (k % 64);
+            // The gathered radiance over the solid angle gathered, so a constant comes back
+            // exactly (a texel no piece reached, not met in practice, takes the pixel under
+            // its centre). Texels come in order, as do their bright pieces.
+            let acc = &g.acc;
+            let mut pieces = summed.iter().peekable();
+            super::finish_face(env, bright, (n, face), faces, |k| {
+                let t = &acc[k];
+                let bright = match pieces.next_if(|&&(j, _)| j == k) {
+                    Some(&(_, e)) => e,
+                    None => [0.0; 3],
+                };
+                (t[3] > 0.0).then(|| {
+                    (
+                        [0, 1, 2].map(|c| ((t[c] + bright[c]) / t[3]) as f32),
+                        [0, 1, 2].map(|c| (t[c] / t[3]) as f32),
+                    )
+                })
+            });
+            if let Ok(mut p) = pool.lock() {
+                p.push(g.acc);
             }
-            (g.acc, summed, has)
-        })
-        .collect();
-    // The gathered radiance over the solid angle gathered, so a constant comes back exactly
-    // (a texel no piece reached, not met in practice, takes the pixel under its centre).
-    super::finish(env, bright, n, |face, k| {
-        let (acc, pieces, has) = &faces[face];
-        let t = &acc[k];
-        let found = (has[k / 64] >> (k % 64)) & 1 == 1;
-        let bright = match found.then(|| pieces.binary_search_by_key(&k, |&(k, _)| k)) {
-            Some(Ok(j)) => pieces[j].1,
-            _ => [0.0; 3],
-        };
-        (t[3] > 0.0).then(|| {
-            (
-                [0, 1, 2].map(|c| ((t[c] + bright[c]) / t[3]) as f32),
-                [0, 1, 2].map(|c| (t[c] / t[3]) as f32),
-            )
-        })
-    })
+        });
+    Resampled {
+        skybox: Cube { size: n, data: sky },
+        dim: Cube { size: n, data: dim },
+    }
 }
