@@ -178,6 +178,8 @@ struct BrightTerm<'a> {
     far_quarters: Vec<Vec<f32>>,
     /// Per tile and quarter, its pixels eight at a time for the GGX loop (empty for Charlie).
     chunks: Vec<Vec<Vec<BrightChunk>>>,
+    /// The chunks' pixels' sub-cells, `split^2` entries a chunk (GGX only).
+    sub_lanes: Vec<SubLanes>,
     /// The tiles eight at a time for the GGX loop (empty for Charlie).
     tile_chunks: Vec<TileChunk>,
 }
@@ -235,6 +237,17 @@ struct BrightChunk {
     radiance: [[f32; BRIGHT_LANES]; 3],
     /// Index into the bright set's pixels (padding: 0, with no weight).
     pixel: [u32; BRIGHT_LANES],
+    /// Where its pixels' sub-cells start in [`BrightTerm::sub_lanes`].
+    sub: u32,
+}
+
+/// Sub-cell `s` of each of a chunk's eight pixels: direction and solid angle.
+#[derive(Clone, Copy, Default)]
+struct SubLanes {
+    x: [f32; BRIGHT_LANES],
+    y: [f32; BRIGHT_LANES],
+    z: [f32; BRIGHT_LANES],
+    omega: [f32; BRIGHT_LANES],
 }
 
 impl BrightChunk {
@@ -319,6 +332,44 @@ impl<'a> BrightTerm<'a> {
             .iter()
             .map(|t| t.quarters.iter().map(far_of).collect())
             .collect();
+        let subcells = if split > 1 {
+            bright.subcells(width, height, split)
+        } else {
+            Vec::new()
+        };
+        let mut chunks: Vec<Vec<Vec<BrightChunk>>> = match lobe {
+            Lobe::Ggx => bright
+                .tiles
+                .iter()
+                .map(|t| {
+                    t.quarters
+                        .iter()
+                        .map(|q| {
+                            q.pixels
+                                .chunks(BRIGHT_LANES)
+                                .map(|group| BrightChunk::of(bright, group))
+                                .collect()
+                        })
+                        .collect()
+                })
+                .collect(),
+            Lobe::Charlie => Vec::new(),
+        };
+        // Each chunk's sub-cells lane by lane, so a chunk next to a lobe is refined eight
+        // pixels at a time.
+        let m2 = if split > 1 { split * split } else { 0 };
+        let mut sub_lanes = Vec::new();
+        for ch in chunks.iter_mut().flatten().flatten() {
+            ch.sub = sub_lanes.len() as u32;
+            for s in 0..m2 {
+                let mut l = SubLanes::default();
+                for j in (0..BRIGHT_LANES).filter(|&j| ch.omega[j] > 0.0) {
+                    let (dir, omega) = subcells[ch.pixel[j] as usize * m2 + s];
+                    (l.x[j], l.y[j], l.z[j], l.omega[j]) = (dir.x, dir.y, dir.z, omega);
+                }
+                sub_lanes.push(l);
+            }
+        }
         BrightTerm {
             bright,
             lobe,
@@ -326,31 +377,11 @@ impl<'a> BrightTerm<'a> {
             norm: norm as f32,
             near,
             split,
-            subcells: if split > 1 {
-                bright.subcells(width, height, split)
-            } else {
-                Vec::new()
-            },
+            subcells,
             far_quarters,
             tile_chunks,
-            chunks: match lobe {
-                Lobe::Ggx => bright
-                    .tiles
-                    .iter()
-                    .map(|t| {
-                        t.quarters
-                            .iter()
-                            .map(|q| {
-                                q.pixels
-                                    .chunks(BRIGHT_LANES)
-                                    .map(|group| BrightChunk::of(bright, group))
-                                    .collect()
-                            })
-                            .collect()
-                    })
-                    .collect(),
-                Lobe::Charlie => Vec::new(),
-            },
+            chunks,
+            sub_lanes,
         }
     }
 
@@ -448,9 +479,19 @@ impl<'a> BrightTerm<'a> {
                     refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
                 }
                 if refine {
+                    // Every lane's sub-cells, in the order and with the kernel of
+                    // [`Self::refined`] (the same bits), kept where the lane refines.
+                    let m2 = self.split * self.split;
+                    let mut refined = [0.0f32; BRIGHT_LANES];
+                    for sub in &self.sub_lanes[ch.sub as usize..][..m2] {
+                        for j in 0..BRIGHT_LANES {
+                            let c = d.x * sub.x[j] + d.y * sub.y[j] + d.z * sub.z[j];
+                            refined[j] += brdf::specular_kernel_lane(c, self.shape) * sub.omega[j];
+                        }
+                    }
                     for j in 0..BRIGHT_LANES {
                         if ch.omega[j] > 0.0 && self.refines(c[j]) {
-                            k[j] = self.refined(ch.pixel[j] as usize, d);
+                            k[j] = refined[j];
                         }
                     }
                 }
