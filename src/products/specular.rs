@@ -429,7 +429,8 @@ impl<'a> BrightTerm<'a> {
                 let c = d.x * tc.x[j] + d.y * tc.y[j] + d.z * tc.z[j];
                 let [k0, k1, k2] = brdf::specular_kernel_taylor(c, self.shape);
                 near[j] = c >= tc.far[j];
-                let seen = !near[j] && c > 0.0;
+                // 1 or 0 as a factor: a select of the sum compiles to masked stores.
+                let seen = if !near[j] && c > 0.0 { 1.0 } else { 0.0 };
                 for ch in 0..3 {
                     let f = &tc.first[ch];
                     let s = &tc.second[ch];
@@ -437,7 +438,7 @@ impl<'a> BrightTerm<'a> {
                     let second = ((dd[0] * s[0][j] + dd[1] * s[1][j]) + (dd[2] * s[2][j]))
                         + ((dd[3] * s[3][j] + dd[4] * s[4][j]) + (dd[5] * s[5][j]));
                     let e = (tc.energy[ch][j] * k0 + k1 * first + 0.5 * k2 * second).max(0.0);
-                    points[ch][j] += if seen { e } else { 0.0 };
+                    points[ch][j] += e * seen;
                 }
             }
             for (j, _) in near.iter().enumerate().filter(|(_, &n)| n) {
