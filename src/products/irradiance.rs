@@ -82,9 +82,14 @@ pub fn convolve(size: usize, source_size: usize, dim_chain: &[Cube], bright: &Br
                 std::array::from_fn(|j| texel_dir((g * GROUP + j).min(total - 1)));
             let (mut acc, mut wsum) = ([[0.0f64; 3]; GROUP], [0.0f64; GROUP]);
             for &(dir, om, rad) in &texels {
+                let c: [f32; GROUP] = std::array::from_fn(|j| ds[j].dot(dir));
+                // Below every texel's horizon it would add +0 to each sum: skipped.
+                if c.iter().all(|&c| c <= 0.0) {
+                    continue;
+                }
                 let r = rad.as_dvec3();
                 for j in 0..GROUP {
-                    let c = ds[j].dot(dir);
+                    let c = c[j];
                     let w = if c > 0.0 { (c * om) as f64 } else { 0.0 };
                     acc[j][0] += r.x * w;
                     acc[j][1] += r.y * w;
