@@ -1225,8 +1225,11 @@ mod tests {
             );
             for (tile, far) in groups {
                 let (t, b) = tangents(tile.dir);
+                // Its far bound: FAR_TILE_RADII + 1 radii, or past the refined ring.
+                let bound = far.clamp(-1.0, 1.0).acos();
+                assert!(bound >= (FAR_TILE_RADII + 1.0) * tile.radius - 1e-6);
                 for step in [1.0f32, 1.5, 2.5, 4.0] {
-                    let angle = step * (FAR_TILE_RADII + 1.0) * tile.radius + 1e-4;
+                    let angle = step * bound + 1e-4;
                     // Lobes above the horizon of the whole tile.
                     if angle + tile.radius >= 0.5 * std::f32::consts::PI {
                         continue;

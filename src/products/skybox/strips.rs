@@ -9,8 +9,9 @@
 //! side faces it is also cut at the texel columns' meridians, so only the texel rows' curves
 //! are taken where they cross its middle. Strips are at most half a texel and half a pixel
 //! wide, thinner near a polar face's axes (where texel edges run almost along them) and in
-//! columns that hold a bright pixel in the rows the face reaches. The cost is one step per crossing. A texel divides by
-//! the solid angle it gathered, so a constant comes back exactly.
+//! columns that hold a bright pixel in the rows the face reaches. The cost is one step per
+//! crossing. A texel divides by the solid angle it gathered, so a constant comes back
+//! exactly.
 
 use super::Resampled;
 use crate::bright::BrightSet;
