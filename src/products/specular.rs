@@ -184,18 +184,38 @@ struct BrightTerm<'a> {
     tile_chunks: Vec<TileChunk>,
 }
 
+/// Eight vectors, structure of arrays.
+#[derive(Clone, Copy, Default)]
+struct VecLanes {
+    x: [f32; BRIGHT_LANES],
+    y: [f32; BRIGHT_LANES],
+    z: [f32; BRIGHT_LANES],
+}
+
+impl VecLanes {
+    /// Sets lane `j` to `v`.
+    #[inline(always)]
+    fn set(&mut self, j: usize, v: Vec3) {
+        (self.x[j], self.y[j], self.z[j]) = (v.x, v.y, v.z);
+    }
+
+    /// `d . v` of lane `j`.
+    #[inline(always)]
+    fn dot(&self, d: Vec3, j: usize) -> f32 {
+        d.x * self.x[j] + d.y * self.y[j] + d.z * self.z[j]
+    }
+}
+
 /// Eight tiles' summaries, structure of arrays, for the lobes that see them as points
 /// (padding lanes have no energy and are always far).
 #[derive(Clone, Copy, Default)]
 struct TileChunk {
-    x: [f32; BRIGHT_LANES],
-    y: [f32; BRIGHT_LANES],
-    z: [f32; BRIGHT_LANES],
+    dir: VecLanes,
     /// A lobe centred where `d . dir` is below this sees the tile as one point.
     far: [f32; BRIGHT_LANES],
     energy: [[f32; BRIGHT_LANES]; 3],
-    /// Per channel, the first moment's components.
-    first: [[[f32; BRIGHT_LANES]; 3]; 3],
+    /// Per channel, the first moment.
+    first: [VecLanes; 3],
     /// Per channel, the second moment's six entries.
     second: [[[f32; BRIGHT_LANES]; 6]; 3],
 }
@@ -208,12 +228,11 @@ impl TileChunk {
             ..Default::default()
         };
         for (j, &(t, far)) in group.iter().enumerate() {
-            (c.x[j], c.y[j], c.z[j], c.far[j]) = (t.dir.x, t.dir.y, t.dir.z, far);
+            c.dir.set(j, t.dir);
+            c.far[j] = far;
             for ch in 0..3 {
                 c.energy[ch][j] = t.energy[ch];
-                for a in 0..3 {
-                    c.first[ch][a][j] = t.first[ch][a];
-                }
+                c.first[ch].set(j, t.first[ch]);
                 for a in 0..6 {
                     c.second[ch][a][j] = t.second[ch][a];
                 }
@@ -230,9 +249,7 @@ const BRIGHT_LANES: usize = 8;
 /// weight).
 #[derive(Clone, Copy, Default)]
 struct BrightChunk {
-    x: [f32; BRIGHT_LANES],
-    y: [f32; BRIGHT_LANES],
-    z: [f32; BRIGHT_LANES],
+    dir: VecLanes,
     omega: [f32; BRIGHT_LANES],
     radiance: [[f32; BRIGHT_LANES]; 3],
     /// Index into the bright set's pixels (padding: 0, with no weight).
@@ -244,9 +261,7 @@ struct BrightChunk {
 /// Sub-cell `s` of each of a chunk's eight pixels: direction and solid angle.
 #[derive(Clone, Copy, Default)]
 struct SubLanes {
-    x: [f32; BRIGHT_LANES],
-    y: [f32; BRIGHT_LANES],
-    z: [f32; BRIGHT_LANES],
+    dir: VecLanes,
     omega: [f32; BRIGHT_LANES],
 }
 
@@ -256,7 +271,7 @@ impl BrightChunk {
         let mut c = BrightChunk::default();
         for (j, &k) in group.iter().enumerate() {
             let p = &bright.pixels[k as usize];
-            (c.x[j], c.y[j], c.z[j]) = (p.dir.x, p.dir.y, p.dir.z);
+            c.dir.set(j, p.dir);
             c.omega[j] = p.solid_angle;
             for ch in 0..3 {
                 c.radiance[ch][j] = p.radiance[ch];
@@ -365,7 +380,8 @@ impl<'a> BrightTerm<'a> {
                 let mut l = SubLanes::default();
                 for j in (0..BRIGHT_LANES).filter(|&j| ch.omega[j] > 0.0) {
                     let (dir, omega) = subcells[ch.pixel[j] as usize * m2 + s];
-                    (l.x[j], l.y[j], l.z[j], l.omega[j]) = (dir.x, dir.y, dir.z, omega);
+                    l.dir.set(j, dir);
+                    l.omega[j] = omega;
                 }
                 sub_lanes.push(l);
             }
@@ -426,15 +442,14 @@ impl<'a> BrightTerm<'a> {
             // are marked for their quarters.
             let mut near = [false; BRIGHT_LANES];
             for j in 0..BRIGHT_LANES {
-                let c = d.x * tc.x[j] + d.y * tc.y[j] + d.z * tc.z[j];
+                let c = tc.dir.dot(d, j);
                 let [k0, k1, k2] = brdf::specular_kernel_taylor(c, self.shape);
                 near[j] = c >= tc.far[j];
                 // 1 or 0 as a factor: a select of the sum compiles to masked stores.
                 let seen = if !near[j] && c > 0.0 { 1.0 } else { 0.0 };
                 for ch in 0..3 {
-                    let f = &tc.first[ch];
                     let s = &tc.second[ch];
-                    let first = d.x * f[0][j] + d.y * f[1][j] + d.z * f[2][j];
+                    let first = tc.first[ch].dot(d, j);
                     let second = ((dd[0] * s[0][j] + dd[1] * s[1][j]) + (dd[2] * s[2][j]))
                         + ((dd[3] * s[3][j] + dd[4] * s[4][j]) + (dd[5] * s[5][j]));
                     let e = (tc.energy[ch][j] * k0 + k1 * first + 0.5 * k2 * second).max(0.0);
@@ -475,7 +490,7 @@ impl<'a> BrightTerm<'a> {
                 let (mut c, mut k) = ([0.0f32; BRIGHT_LANES], [0.0f32; BRIGHT_LANES]);
                 let mut refine = false;
                 for j in 0..BRIGHT_LANES {
-                    c[j] = d.x * ch.x[j] + d.y * ch.y[j] + d.z * ch.z[j];
+                    c[j] = ch.dir.dot(d, j);
                     k[j] = brdf::specular_kernel_lane(c[j], self.shape) * ch.omega[j];
                     refine |= ch.omega[j] > 0.0 && self.refines(c[j]);
                 }
@@ -486,7 +501,7 @@ impl<'a> BrightTerm<'a> {
                     let mut refined = [0.0f32; BRIGHT_LANES];
                     for sub in &self.sub_lanes[ch.sub as usize..][..m2] {
                         for j in 0..BRIGHT_LANES {
-                            let c = d.x * sub.x[j] + d.y * sub.y[j] + d.z * sub.z[j];
+                            let c = sub.dir.dot(d, j);
                             refined[j] += brdf::specular_kernel_lane(c, self.shape) * sub.omega[j];
                         }
                     }
