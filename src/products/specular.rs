@@ -817,7 +817,15 @@ pub fn filter_level(
     level_key: u64,
     pilot: Option<&Pilot>,
 ) -> (Cube, Estimate) {
-    let (cube, est, _) = run_level(level, grid, src, method, level_key, Some(pilot), None);
+    let (cube, est, _) = run_level(
+        level,
+        grid,
+        (src, None),
+        method,
+        level_key,
+        Some(pilot),
+        None,
+    );
     (cube.expect("every texel filtered"), est)
 }
 
@@ -832,17 +840,26 @@ pub fn pilot_estimate(
     level_key: u64,
     previous: Option<&Pilot>,
 ) -> Pilot {
-    run_level(level, level.1, src, method, level_key, None, previous)
-        .2
-        .expect("a pilot's texels")
+    run_level(
+        level,
+        level.1,
+        (src, None),
+        method,
+        level_key,
+        None,
+        previous,
+    )
+    .2
+    .expect("a pilot's texels")
 }
 
 /// Filters a level (`whole`, with an optional pilot to reuse) or only its estimate subset
-/// (`None`: a pilot), taking `E(N/2)` from a `previous` pilot at half the count where given.
+/// (`None`: a pilot), taking `E(N/2)` from a `previous` pilot at half the count where given,
+/// and the bright set's term from `term` where given (else made here).
 fn run_level(
     (lobe, size, roughness, samples): (Lobe, usize, f32, u32),
     grid: usize,
-    src: &Sources,
+    (src, term): (&Sources, Option<&BrightTerm>),
     method: &Method,
     level_key: u64,
     whole: Option<Option<&Pilot>>,
@@ -893,7 +910,14 @@ fn run_level(
         }
         _ => None,
     };
-    let term = BrightTerm::new(src.bright, src.source, lobe, alpha);
+    let own;
+    let term = match term {
+        Some(t) => t,
+        None => {
+            own = BrightTerm::new(src.bright, src.source, lobe, alpha);
+            &own
+        }
+    };
     let texels: Vec<usize> = if subset_only {
         (0..6 * size * size)
             .filter(|&i| in_estimate_subset(i, size))
@@ -1129,6 +1153,16 @@ pub fn filter_level_to_target(
     // The estimate subset of the last whole run: its texels serve a run at the same count
     // (on a finer grid) and lend E(N/2) to one at twice it, as a pilot's would.
     let mut last: Option<Pilot> = None;
+    // The bright set's term, made once for the level's pilots and runs.
+    let term = (!copy).then(|| {
+        BrightTerm::new(
+            src.bright,
+            src.source,
+            lobe,
+            level_alpha(lobe, level.roughness),
+        )
+    });
+    let with_term = (src, term.as_ref());
     loop {
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
@@ -1139,13 +1173,17 @@ pub fn filter_level_to_target(
             {
                 break; // met at this count before the grid was refined
             }
-            let p = pilot_estimate(
+            let p = run_level(
                 (key.0, key.1, key.2, n),
-                src,
+                level.size,
+                with_term,
                 method,
                 level_key,
+                None,
                 pilot.as_ref(),
-            );
+            )
+            .2
+            .expect("a pilot's texels");
             let met = p.estimate <= goal;
             pilot = Some(p);
             if met {
@@ -1162,7 +1200,7 @@ pub fn filter_level_to_target(
         let (cube, est, texels) = run_level(
             (key.0, key.1, key.2, n),
             grid,
-            src,
+            with_term,
             method,
             level_key,
             Some(at(n)),
