@@ -1126,7 +1126,21 @@ pub fn prefilter(
 /// stay within a factor of 2 of the true error, so half the target bounds the truth.
 pub const TARGET_SAFETY: f64 = 0.5;
 
-/// Filters one level with the fewest samples (doubling from `start`, at most `max`) whose
+/// The sample count at which an estimate `e` at `n` samples falls to `goal` if the error
+/// falls as `1 / N` (as the estimate itself assumes), with a tenth more in hand: at least
+/// 5/4 of `n`, whole chunks of taps at it and at half of it (a multiple of 16), at most `max`.
+pub fn next_count(n: u32, e: f64, goal: f64, max: u32) -> u32 {
+    let ratio = if e.is_finite() && goal > 0.0 {
+        (1.1 * e / goal).clamp(1.25, 64.0)
+    } else {
+        2.0
+    };
+    let want = (n as f64 * ratio).ceil() as u32;
+    want.div_ceil(16).saturating_mul(16).min(max)
+}
+
+/// Filters one level with few samples (from `start`, each miss raised to the count the last
+/// estimate predicts, [`next_count`], at most `max`) whose
 /// estimated relative RMSE is at most `target * TARGET_SAFETY`, starting on a node grid
 /// `grid` wide ([`default_grid`] unless testing); where the estimate misses and its
 /// interpolation part outweighs its sampling part, the grid doubles instead (up to every
@@ -1149,10 +1163,9 @@ pub fn filter_level_to_target(
     let goal = target * TARGET_SAFETY;
     // Pilots on the estimate's texels find the count; the level is then filtered once (and
     // refined again in the rare case its own estimate, over the whole level's mean, misses).
-    let mut pilot = None;
-    // The estimate subset of the last whole run: its texels serve a run at the same count
-    // (on a finer grid) and lend E(N/2) to one at twice it, as a pilot's would.
-    let mut last: Option<Pilot> = None;
+    // Every pilot is kept, and the estimate subset of each whole run: their texels serve a
+    // run at the same count (on a finer grid) and lend E(N/2) to one at twice it.
+    let mut runs: Vec<Pilot> = Vec::new();
     // The bright set's term, made once for the level's pilots and runs.
     let term = (!copy).then(|| {
         BrightTerm::new(
@@ -1166,13 +1179,12 @@ pub fn filter_level_to_target(
     loop {
         // A small level's subset is most of it: filtering it whole costs no more.
         let pilots = 6 * level.size * level.size >= 4 * 1536;
+        let at = |runs: &[Pilot], count: u32| runs.iter().position(|p| p.samples == count);
         while pilots && !copy && n < max {
-            if pilot
-                .as_ref()
-                .is_some_and(|p: &Pilot| p.samples == n && p.estimate <= goal)
-            {
+            if runs.iter().any(|p| p.samples == n && p.estimate <= goal) {
                 break; // met at this count before the grid was refined
             }
+            let previous = at(&runs, n / 2).map(|k| &runs[k]);
             let p = run_level(
                 (key.0, key.1, key.2, n),
                 level.size,
@@ -1180,34 +1192,31 @@ pub fn filter_level_to_target(
                 method,
                 level_key,
                 None,
-                pilot.as_ref(),
+                previous,
             )
             .2
             .expect("a pilot's texels");
-            let met = p.estimate <= goal;
-            pilot = Some(p);
-            if met {
+            let e = p.estimate;
+            runs.push(p);
+            if e <= goal {
                 break;
             }
-            n = (n * 2).min(max);
+            n = next_count(n, e, goal, max);
         }
-        let at = |count: u32| {
-            [pilot.as_ref(), last.as_ref()]
-                .into_iter()
-                .flatten()
-                .find(|p| p.samples == count)
-        };
+        let (same, previous) = (at(&runs, n), at(&runs, n / 2));
         let (cube, est, texels) = run_level(
             (key.0, key.1, key.2, n),
             grid,
             with_term,
             method,
             level_key,
-            Some(at(n)),
-            at(n / 2),
+            Some(same.map(|k| &runs[k])),
+            previous.map(|k| &runs[k]),
         );
         let cube = cube.expect("every texel filtered");
-        last = texels;
+        // This run's subset replaces a pilot's at the same count (the same sampled values).
+        runs.retain(|p| p.samples != n);
+        runs.extend(texels);
         let refine_grid = grid < level.size && est.interpolation > est.sampling;
         if est.total() <= goal || copy || (n >= max && !refine_grid) {
             return (
@@ -1226,7 +1235,7 @@ pub fn filter_level_to_target(
                 2 * grid
             };
         } else {
-            n = (n * 2).min(max);
+            n = next_count(n, est.total(), goal, max);
         }
     }
 }
@@ -1243,6 +1252,23 @@ pub fn linear_roughness(k: usize, levels: usize) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn next_count_is_where_the_estimate_meets_the_goal_under_the_1_over_n_law() {
+        // Twice the goal at 384: 1.1 * 2 * 384 = 844.8, up to whole chunks of 16.
+        assert_eq!(next_count(384, 0.02, 0.01, 1 << 16), 848);
+        // Barely over: still a quarter more, so a noisy estimate cannot creep up.
+        assert_eq!(next_count(384, 0.0101, 0.01, 1 << 16), 480);
+        // Never past the cap; an estimate that is not a number doubles.
+        assert_eq!(next_count(4096, 0.5, 0.01, 8192), 8192);
+        assert_eq!(next_count(96, f64::NAN, 0.01, 1 << 16), 192);
+        for (n, e) in [(96u32, 0.031), (100, 0.013), (2048, 0.0077), (3000, 0.02)] {
+            let m = next_count(n, e, 0.005, 1 << 20);
+            assert_eq!(m % 16, 0, "{n} {e}: {m}");
+            // At m the law puts the estimate at or below the goal.
+            assert!(e * n as f64 / m as f64 <= 0.005, "{n} {e}: {m}");
+        }
+    }
 
     #[test]
     fn far_tiles_seen_as_points_with_their_moments_are_within_1e_3_of_their_pixels() {

@@ -169,15 +169,45 @@ fn spec_run(
     })
 }
 
+/// `--presets`: each preset's bake of each fixture, every specular level's error and
+/// estimate, printed (docs untouched): the check a change to the presets' sampling needs.
+fn print_presets(envs: &[(&str, Environment, Reference)]) -> Result<(), String> {
+    for (q, name) in PRESETS {
+        for (f, env, refs) in envs {
+            let opts = Options {
+                quality: q,
+                products: Products::SPECULAR,
+                ..Options::default()
+            };
+            let r = spec_run(env, refs, &opts, 1)?;
+            let levels: Vec<String> = r
+                .levels
+                .iter()
+                .flatten()
+                .map(|(m, _, e)| format!("{} (est {})", pct(m.rel_rmse), pct(*e)))
+                .collect();
+            println!(
+                "{name:7} {f:12} {:5.0} ms {:?}: {}; worst {} %",
+                r.ms,
+                &r.samples[1..],
+                levels.join(", "),
+                pct(r.worst())
+            );
+        }
+    }
+    Ok(())
+}
+
 fn pct(x: f64) -> String {
     format!("{:.3}", 100.0 * x)
 }
 
 pub fn run(args: &[String]) -> Result<(), String> {
-    let runs: usize = match args {
-        [flag, n] if flag == "--runs" => n.parse().map_err(|_| format!("bad --runs {n}"))?,
-        [] => 3,
-        _ => return Err("usage: cargo xtask accuracy [--runs N]".into()),
+    let (runs, presets_only): (usize, bool) = match args {
+        [flag, n] if flag == "--runs" => (n.parse().map_err(|_| format!("bad --runs {n}"))?, false),
+        [flag] if flag == "--presets" => (1, true),
+        [] => (3, false),
+        _ => return Err("usage: cargo xtask accuracy [--runs N | --presets]".into()),
     };
     let mut md = String::new();
     let _ = writeln!(md, "# Accuracy and what it costs\n");
@@ -202,6 +232,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let (secs, refs) = time(|| reference_for(&env));
         eprintln!("{f}: reference in {secs:.1} s");
         envs.push((f, env, refs));
+    }
+    if presets_only {
+        return print_presets(&envs);
     }
 
     let _ = writeln!(md, "## Specular chain\n");
