@@ -1,5 +1,5 @@
 //! Weighted means of trilinear cube lookups over a fixed set of directions rotated into each
-//! texel's frame: the inner loop of the prefiltered chains, laid out eight taps at a time
+//! texel's frame: the inner loop of the prefiltered chains, laid out sixteen taps at a time
 //! (structure of arrays) so the direction, face and coordinate arithmetic vectorises, with an
 //! AVX2 build of the same code chosen at run time. Both builds perform the same IEEE operations
 //! in the same order (no fused multiply-add), so they give the same bits.
@@ -8,10 +8,11 @@ use crate::cube::{self, SeamlessChain};
 use glam::{DVec3, Vec3, Vec4};
 
 /// Taps per chunk.
-pub const LANES: usize = 8;
+pub const LANES: usize = 16;
 
-/// Eight taps: directions in the tangent frame, and for each of the two levels a tap blends,
-/// its weight, face width, padded stride and offset in the chain's array.
+/// Sixteen taps (two AVX2 registers a field: more lookups in flight than eight, and unlike
+/// 32 no spills): directions in the tangent frame, and for each of the two levels a tap
+/// blends, its weight, face width, padded stride and offset in the chain's array.
 #[derive(Clone, Copy, Default)]
 struct Chunk {
     x: [f32; LANES],

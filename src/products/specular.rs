@@ -1128,7 +1128,7 @@ pub const TARGET_SAFETY: f64 = 0.5;
 
 /// The sample count at which an estimate `e` at `n` samples falls to `goal` if the error
 /// falls as `1 / N` (as the estimate itself assumes), with a tenth more in hand: at least
-/// 5/4 of `n`, whole chunks of taps at it and at half of it (a multiple of 16), at most `max`.
+/// 5/4 of `n`, a multiple of 16, at most `max`.
 pub fn next_count(n: u32, e: f64, goal: f64, max: u32) -> u32 {
     let ratio = if e.is_finite() && goal > 0.0 {
         (1.1 * e / goal).clamp(1.25, 64.0)
