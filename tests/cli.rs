@@ -453,9 +453,9 @@ fn every_texel_flag_samples_every_texel_and_bake_json_names_each_levels_grid() {
     };
     let default = grids(None, "grid");
     let every = grids(Some("--every-texel"), "every");
-    // Level 0 is the skybox (no samples); the r = 0.2 level (128 px) is sampled on 63 nodes.
+    // Level 0 is the skybox (no samples); the r = 0.2 level (128 px) is sampled on 50 nodes.
     assert_eq!(default[0].1, 0);
-    assert_eq!(default[1], (128, 63));
+    assert_eq!(default[1], (128, 50));
     for (k, (size, grid)) in every.iter().enumerate().skip(1) {
         assert_eq!(grid, size, "level {k} sampled at every texel");
     }

@@ -11,7 +11,7 @@ use iblbake::Environment;
 
 /// A dim checkerboard of 0.3 rad cells (0.1 and 2.0), nothing in the bright set: edges the
 /// r = 0.2 lobe (width 0.08 rad) blurs into ramps a few of its widths wide, which a grid of
-/// 12 nodes a face (0.17 rad apart) cannot hold.
+/// 12 nodes a face (0.13 rad apart) cannot hold.
 fn checker() -> Environment {
     Environment::from_fn(1024, 512, |d| {
         let th = d.y.clamp(-1.0, 1.0).acos();
@@ -48,9 +48,9 @@ fn a_grid_too_coarse_for_its_lobe_is_estimated_and_refined_to_meet_the_target() 
             })
             .collect()
     };
-    assert_eq!(specular::default_grid(Lobe::Ggx, 128, 0.2, &method), 63);
+    assert_eq!(specular::default_grid(Lobe::Ggx, 128, 0.2, &method), 50);
 
-    // 12 nodes across where the rule asks for 63.
+    // 12 nodes across where the rule asks for 50.
     let (coarse, est) =
         specular::filter_level((Lobe::Ggx, 128, 0.2, 384), 12, &src, &method, 1, None);
     let truth = compare_texels(&coarse, &idx, &refs).rel_rmse;

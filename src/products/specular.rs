@@ -14,10 +14,11 @@
 //!   from one of its 4x4-pixel quarters take the quarter so.
 //!
 //! Where a GGX lobe spans several texels, the sampled part is taken on a coarser grid of
-//! nodes on each face ([`node_grid`]: at least 2.5 nodes across the lobe's width `2 alpha`)
-//! and interpolated to the texels (quintic Lagrange in face coordinates); the result is
-//! band-limited by the lobe, so a few nodes across it hold it, and at the default chain's
-//! r = 0.2 level this is (63 + 6)^2 / 128^2 = 0.29 of the samples. The bright set is still
+//! nodes on each face ([`node_grid`]: at least 2.5 nodes across the lobe's width `2 alpha`,
+//! evenly spaced in angle) and interpolated to the texels (quintic Lagrange in the angles
+//! `atan` of the face coordinates); the result is band-limited by the lobe, so a few nodes
+//! across it hold it, and at the default chain's r = 0.2 level this is
+//! (50 + 4)^2 / 128^2 = 0.18 of the samples. The bright set is still
 //! integrated at every texel.
 //!
 //! Every level estimates its own error: on a fixed pseudo-random subset of its texels
@@ -35,6 +36,7 @@ use crate::cube::{self, Cube, SeamlessChain};
 use crate::gather::{Tap, Taps};
 use crate::sampling::{self, Sequence};
 use glam::{DVec3, Vec3};
+use std::f64::consts::FRAC_PI_4;
 
 /// How one level of the chain is filtered.
 #[derive(Clone, Debug, PartialEq)]
@@ -639,16 +641,19 @@ fn tile_order(size: usize) -> Vec<usize> {
 }
 
 /// Face width of the node grid a level's sampled part is computed on, for a lobe at `alpha`
-/// over texels `size` wide: nodes no farther apart (at a face's centre) than
-/// `1 / NODES_PER_WIDTH` of the GGX lobe's width `2 alpha` and at least `MIN_NODES`
-/// across, or `size` itself (every texel sampled) where that grid would not be at most half
+/// over texels `size` wide: nodes evenly spaced in the angles `atan(s)`, `atan(t)` of the
+/// face coordinates, so no farther apart anywhere (by the most, at a face's centre) than
+/// `1 / NODES_PER_WIDTH` of the GGX lobe's width `2 alpha`, and at least `MIN_NODES`
+/// across; or `size` itself (every texel sampled) where that grid would not be at most half
 /// as fine as the level. The Charlie lobe is sampled at every texel.
 pub fn node_grid(lobe: Lobe, alpha: f64, size: usize) -> usize {
     if lobe != Lobe::Ggx {
         return size;
     }
-    // Spacing 2 / m at a face's centre <= 2 alpha / NODES_PER_WIDTH.
-    let m = (NODES_PER_WIDTH / alpha.max(1e-6))
+    // Spacing (pi / 2) / m at a face's centre <= 2 alpha / NODES_PER_WIDTH. (Even in the
+    // face coordinates themselves, a grid as fine at the centre is up to twice as fine in
+    // angle at the edges: (63 + 4)^2 nodes a face at r = 0.2 instead of (50 + 4)^2.)
+    let m = (NODES_PER_WIDTH * FRAC_PI_4 / alpha.max(1e-6))
         .ceil()
         .max(MIN_NODES as f64);
     if m > (size / 2) as f64 {
@@ -674,8 +679,9 @@ const POINTS: usize = 6;
 const MARGIN: usize = POINTS / 2 - 1;
 
 /// A level's sampled part at the nodes of an `m`-wide grid on each face (with [`MARGIN`]
-/// nodes past the edges, on the face's plane extended), read back by Lagrange interpolation
-/// in face coordinates.
+/// nodes past the edges, on the face's plane extended), evenly spaced in the angles
+/// `atan(s)`, `atan(t)` of the face coordinates and read back by Lagrange interpolation in
+/// them.
 struct NodeGrid {
     m: usize,
     values: Vec<DVec3>,
@@ -683,7 +689,11 @@ struct NodeGrid {
 
 impl NodeGrid {
     fn node_dir(m: usize, face: usize, i: usize, j: usize) -> Vec3 {
-        let c = |k: usize| 2.0 * (k as f32 - MARGIN as f32 + 0.5) / m as f32 - 1.0;
+        // Evenly spaced in the angle atan(c), as the texels of an equi-angular cube are.
+        let c = |k: usize| {
+            let u = 2.0 * (k as f64 - MARGIN as f64 + 0.5) / m as f64 - 1.0;
+            (u * FRAC_PI_4).tan() as f32
+        };
         cube::face_point(face, c(i), c(j)).normalize()
     }
 
@@ -702,7 +712,8 @@ impl NodeGrid {
 
     /// The first of the [`POINTS`] nodes around face coordinate `c`, and their weights.
     fn weights(&self, c: f32) -> (usize, [f64; POINTS]) {
-        let g = (c as f64 + 1.0) * 0.5 * self.m as f64 - 0.5 + MARGIN as f64;
+        let u = (c as f64).atan() / FRAC_PI_4;
+        let g = (u + 1.0) * 0.5 * self.m as f64 - 0.5 + MARGIN as f64;
         let i0 = g.floor();
         let t = g - i0;
         // The stencil centred on the interval holding g, moved inside the nodes at the edges.
@@ -1346,8 +1357,12 @@ mod tests {
     }
 
     #[test]
-    fn node_grid_interpolation_is_exact_for_quintic_polynomials_up_to_the_face_edges() {
+    fn node_grid_interpolation_is_exact_for_quintic_polynomials_in_the_angles_up_to_the_face_edges()
+    {
+        // In the angles u = atan(c) / (pi / 4) of the face coordinates, which the nodes are
+        // evenly spaced in.
         let p = |x: f64, y: f64| 1.0 + x - 2.0 * x.powi(5) + 0.5 * x * x * y.powi(3) + y.powi(5);
+        let angle = |c: f64| c.atan() / FRAC_PI_4;
         let m = 12;
         let w = m + 2 * MARGIN;
         let c = |k: usize| 2.0 * (k as f64 - MARGIN as f64 + 0.5) / m as f64 - 1.0;
@@ -1361,7 +1376,7 @@ mod tests {
         for f in 0..6 {
             for (sc, tc) in [(-0.999, 0.3), (0.0, 0.0), (0.97, -0.999), (0.42, 0.999)] {
                 let got = grid.at(f, &grid.weights(sc), &grid.weights(tc)).x;
-                let want = p(sc as f64, tc as f64) * (f + 1) as f64;
+                let want = p(angle(sc as f64), angle(tc as f64)) * (f + 1) as f64;
                 assert!(
                     (got - want).abs() < 1e-9 * want.abs().max(1.0),
                     "{got} vs {want}"
@@ -1372,8 +1387,9 @@ mod tests {
 
     #[test]
     fn node_grids_only_where_the_lobe_spans_several_texels() {
-        // r = 0.2 at 128 px: 2.5 / 0.04 nodes; at 64 px that is not half as fine.
-        assert_eq!(node_grid(Lobe::Ggx, 0.04, 128), 63);
+        // r = 0.2 at 128 px: 2.5 (pi / 4) / 0.04 = 49.1 nodes; at 64 px that is not half as
+        // fine.
+        assert_eq!(node_grid(Lobe::Ggx, 0.04, 128), 50);
         assert_eq!(node_grid(Lobe::Ggx, 0.04, 64), 64);
         // Never coarser than MIN_NODES, and a 16 px level cannot halve that.
         assert_eq!(node_grid(Lobe::Ggx, 1.0, 32), MIN_NODES);
