@@ -66,7 +66,7 @@ pub struct Options {
     /// Sample wide GGX lobes on a node grid coarser than the level and interpolate (see
     /// `products::specular::node_grid`); off: every texel is sampled.
     pub node_grid: bool,
-    /// Target relative RMSE per specular level: each level doubles its samples (from the
+    /// Target relative RMSE per specular level: each level raises its samples (from the
     /// preset's count) until its error estimate is at most this.
     pub max_error: Option<f64>,
     /// A source pixel is integrated exactly when its luminance exceeds this many times the
@@ -500,7 +500,8 @@ impl Options {
         match (self.max_error, lobe) {
             (Some(t), _) => Some(t),
             // The sheen chain's low-roughness levels (a thin ring) need more samples than the
-            // GGX counts give: each level doubles until its estimate meets the sheen target.
+            // GGX counts give: each level's samples rise until its estimate meets the sheen
+            // target.
             (None, Lobe::Charlie) => match self.quality {
                 Quality::Default => Some(SHEEN_TARGET),
                 Quality::High => Some(SHEEN_TARGET / 2.0),
@@ -534,7 +535,7 @@ impl Options {
     }
 
     /// Solid angle of the sharpest importance sample the planned chains may draw (at their
-    /// lobes' peaks, with the most samples a `--max-error` doubling reaches in practice: four
+    /// lobes' peaks, with the most samples a `--max-error` run reaches in practice: four
     /// times the plan); 0 when a filtered level reads the finest level whatever its sample.
     pub fn finest_sample(&self) -> f64 {
         use std::f64::consts::PI;
@@ -543,7 +544,7 @@ impl Options {
         }
         let mut finest = f64::INFINITY;
         let chains = self.baked_chains();
-        // A preset's doublings (up to 4x its counts) still read at lod >= 0 (source_size keeps
+        // A preset's raised counts (up to 4x its counts) still read at lod >= 0 (source_size keeps
         // one level in hand); --max-error may go much further.
         let headroom = if self.max_error.is_some() { 4.0 } else { 1.0 };
         for (lobe, plan) in chains {

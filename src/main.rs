@@ -75,7 +75,7 @@ enum Command {
         /// Samples per specular level from level 1 on: one count for every level, or one per level, comma-separated (level 0 is the skybox); fixed work instead of the preset's error target.
         #[arg(long, value_delimiter = ',')]
         samples: Option<Vec<u32>>,
-        /// Target relative RMSE per specular level (e.g. 0.005): samples double until the
+        /// Target relative RMSE per specular level (e.g. 0.005): samples rise until the
         /// level's error estimate reaches it.
         #[arg(long)]
         max_error: Option<f64>,

@@ -316,7 +316,7 @@ fn presets(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), St
     use iblbake::{Options, Products, Quality};
     let _ = writeln!(
         md,
-        "\n## Presets\n\nA full bake at each preset, then the default preset baking the specular chain alone (`--products specular`) and with every texel sampled (`--every-texel`, no node grids), runs interleaved ({runs} each, median). Each preset is an error target on every specular level's estimate (draft 3 %, default 1 %, high 0.3 %), reached from its starting counts by doubling where a pilot on the estimate's texels says so; `samples` is what each level used.\n\n| fixture | bake | median s | specular ms | samples per level |\n|---|---|---|---|---|"
+        "\n## Presets\n\nA full bake at each preset, then the default preset baking the specular chain alone (`--products specular`) and with every texel sampled (`--every-texel`, no node grids), runs interleaved ({runs} each, median). Each preset is an error target on every specular level's estimate (draft 3 %, default 1 %, high 0.3 %), reached from its starting counts by raising a level to the count its estimate predicts where a pilot on the estimate's texels misses; `samples` is what each level used.\n\n| fixture | bake | median s | specular ms | samples per level |\n|---|---|---|---|---|"
     );
     let preset = |quality| Options {
         quality,
