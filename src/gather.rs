@@ -10,9 +10,9 @@ use glam::{DVec3, Vec3, Vec4};
 /// Taps per chunk.
 pub const LANES: usize = 16;
 
-/// Sixteen taps (two AVX2 registers a field: more lookups in flight than eight, and unlike
-/// 32 no spills): directions in the tangent frame, and for each of the two levels a tap
-/// blends, its weight, face width, padded stride and offset in the chain's array.
+/// Sixteen taps (two AVX2 registers a field; in a scratch benchmark faster than 8, 12 or 32
+/// a chunk): directions in the tangent frame, and for each of the two levels a tap blends,
+/// its weight, face width, padded stride and offset in the chain's array.
 #[derive(Clone, Copy, Default)]
 struct Chunk {
     x: [f32; LANES],

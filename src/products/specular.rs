@@ -650,9 +650,9 @@ pub fn node_grid(lobe: Lobe, alpha: f64, size: usize) -> usize {
     if lobe != Lobe::Ggx {
         return size;
     }
-    // Spacing (pi / 2) / m at a face's centre <= 2 alpha / NODES_PER_WIDTH. (Even in the
-    // face coordinates themselves, a grid as fine at the centre is up to twice as fine in
-    // angle at the edges: (63 + 4)^2 nodes a face at r = 0.2 instead of (50 + 4)^2.)
+    // Spacing (pi / 2) / m at a face's centre <= 2 alpha / NODES_PER_WIDTH. (A grid even in
+    // the face coordinates and as fine at the centre is up to twice as fine in angle at the
+    // edges: (63 + 4)^2 nodes a face at r = 0.2 instead of (50 + 4)^2.)
     let m = (NODES_PER_WIDTH * FRAC_PI_4 / alpha.max(1e-6))
         .ceil()
         .max(MIN_NODES as f64);
@@ -1133,8 +1133,8 @@ pub fn prefilter(
         .collect()
 }
 
-/// How far below a `--max-error` target the estimate must fall: the estimate is tested to
-/// stay within a factor of 2 of the true error, so half the target bounds the truth.
+/// How far below a `--max-error` target the estimate must fall: the estimate is tested never
+/// to fall below half the true error, so half the target bounds the truth.
 pub const TARGET_SAFETY: f64 = 0.5;
 
 /// The sample count at which an estimate `e` at `n` samples falls to `goal` if the error
