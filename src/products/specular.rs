@@ -454,8 +454,8 @@ impl<'a> BrightTerm<'a> {
                     let first = tc.first[ch].dot(d, j);
                     let second = ((dd[0] * s[0][j] + dd[1] * s[1][j]) + (dd[2] * s[2][j]))
                         + ((dd[3] * s[3][j] + dd[4] * s[4][j]) + (dd[5] * s[5][j]));
-                    let e = (tc.energy[ch][j] * k0 + k1 * first + 0.5 * k2 * second).max(0.0);
-                    points[ch][j] += e * seen;
+                    points[ch][j] +=
+                        moment_term(tc.energy[ch][j], [k0, k1, k2], first, second) * seen;
                 }
             }
             for (j, _) in near.iter().enumerate().filter(|(_, &n)| n) {
@@ -553,11 +553,10 @@ impl<'a> BrightTerm<'a> {
             if c > 0.0 {
                 // Σ w K(d . p) with d . p = c + d . (p - dir), to second order.
                 let [k0, k1, k2] = brdf::specular_kernel_taylor(c, self.shape);
-                let e = Vec3::from_array(std::array::from_fn(|ch| {
+                Vec3::from_array(std::array::from_fn(|ch| {
                     let q: f32 = (0..6).map(|j| tile.second[ch][j] * dd[j]).sum();
-                    tile.energy[ch] * k0 + k1 * d.dot(tile.first[ch]) + 0.5 * k2 * q
-                }));
-                e.max(Vec3::ZERO)
+                    moment_term(tile.energy[ch], [k0, k1, k2], d.dot(tile.first[ch]), q)
+                }))
             } else {
                 Vec3::ZERO
             }
@@ -579,6 +578,14 @@ impl<'a> BrightTerm<'a> {
             .map(|&(dir, omega)| self.kernel(d.dot(dir)) * omega)
             .sum::<f32>()
     }
+}
+
+/// One channel of a far tile's term: `Σ w K(d . p)` to second order in `d . (p - dir)`,
+/// from its energy, the kernel's Taylor terms `k` at `d . dir`, and `d` against its first
+/// (`first`) and second (`second`) moments; never below 0.
+#[inline(always)]
+fn moment_term(energy: f32, [k0, k1, k2]: [f32; 3], first: f32, second: f32) -> f32 {
+    (energy * k0 + k1 * first + 0.5 * k2 * second).max(0.0)
 }
 
 /// `d dᵀ` as `[xx, yy, zz, 2xy, 2xz, 2yz]`, so `dᵀ S d` is its dot with a [`Tile::second`].

@@ -44,28 +44,33 @@ pub fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Resampled
     }
 }
 
-/// The skybox and dim cubes, texel by texel in parallel: `texel(face, k)` gives (skybox,
-/// dim) of texel `k` of `face` from what the resample gathered, or `None` where nothing
-/// reached it; such a texel takes the pixel under its centre.
+/// The skybox and dim cubes, face by face in parallel: `face(f, (sky, dim))` fills face
+/// `f`'s texels.
+fn by_face(n: usize, face: impl Fn(usize, (&mut [Rgb], &mut [Rgb])) + Sync) -> Resampled {
+    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
+    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
+    sky.par_chunks_mut(n * n)
+        .zip(dim.par_chunks_mut(n * n))
+        .enumerate()
+        .for_each(|(f, faces)| face(f, faces));
+    Resampled {
+        skybox: Cube { size: n, data: sky },
+        dim: Cube { size: n, data: dim },
+    }
+}
+
+/// The skybox and dim cubes: `texel(face, k)` gives (skybox, dim) of texel `k` of `face`
+/// from what the resample gathered, or `None` where nothing reached it; such a texel takes
+/// the pixel under its centre.
 fn finish(
     env: &Environment,
     bright: &BrightSet,
     n: usize,
     texel: impl Fn(usize, usize) -> Option<(Rgb, Rgb)> + Sync,
 ) -> Resampled {
-    let mut sky = vec![[0.0f32; 3]; FACES * n * n];
-    let mut dim = vec![[0.0f32; 3]; FACES * n * n];
-    sky.par_iter_mut()
-        .zip(dim.par_iter_mut())
-        .enumerate()
-        .for_each(|(idx, (sky, dim))| {
-            let (face, k) = (idx / (n * n), idx % (n * n));
-            (*sky, *dim) = texel(face, k).unwrap_or_else(|| unreached(env, bright, n, face, k));
-        });
-    Resampled {
-        skybox: Cube { size: n, data: sky },
-        dim: Cube { size: n, data: dim },
-    }
+    by_face(n, |face, faces| {
+        finish_face(env, bright, (n, face), faces, |k| texel(face, k))
+    })
 }
 
 /// [`finish`] for one face's `sky` and `dim` texels, in order (`texel(k)` as there).

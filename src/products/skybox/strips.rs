@@ -15,10 +15,9 @@
 
 use super::Resampled;
 use crate::bright::BrightSet;
-use crate::cube::{self, Cube, FACES};
+use crate::cube::{self, FACES};
 use crate::equirect;
 use crate::input::Environment;
-use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_4, PI};
 
 /// Strips per texel width: a strip is at most half a texel (and half a pixel) wide.
@@ -323,73 +322,62 @@ pub(super) fn resample(env: &Environment, bright: &BrightSet, size: usize) -> Re
             cols
         })
         .collect();
-    let (mut sky, mut dim) = (
-        vec![[0.0f32; 3]; FACES * n * n],
-        vec![[0.0f32; 3]; FACES * n * n],
-    );
     // Each face's gather is finished as soon as it is walked, so its accumulators (four f64
     // a texel) go back to this pool for the next face instead of six staying alive.
     let pool = std::sync::Mutex::new(Vec::<Vec<[f64; 4]>>::new());
-    sky.par_chunks_mut(n * n)
-        .zip(dim.par_chunks_mut(n * n))
-        .enumerate()
-        .for_each(|(face, faces)| {
-            // Written through before the walk: `vec![0.0; _]` would map the zero page, and
-            // the walk's first add to each page would then fault again to copy it (with a
-            // TLB flush on every core).
-            let mut acc = pool
-                .lock()
-                .map(|mut p| p.pop())
-                .ok()
-                .flatten()
-                .unwrap_or_default();
-            acc.clear();
-            acc.resize(n * n, [0.0f64; 4]);
-            let mut g = Gather {
-                env,
-                bright,
-                bright_cols: &bright_cols[face],
-                acc,
-                bright_pieces: Vec::new(),
+    super::by_face(n, |face, faces| {
+        // Written through before the walk: `vec![0.0; _]` would map the zero page, and
+        // the walk's first add to each page would then fault again to copy it (with a
+        // TLB flush on every core).
+        let mut acc = pool
+            .lock()
+            .map(|mut p| p.pop())
+            .ok()
+            .flatten()
+            .unwrap_or_default();
+        acc.clear();
+        acc.resize(n * n, [0.0f64; 4]);
+        let mut g = Gather {
+            env,
+            bright,
+            bright_cols: &bright_cols[face],
+            acc,
+            bright_pieces: Vec::new(),
+        };
+        if face == 2 || face == 3 {
+            gather_polar(&mut g, &rows, n, face);
+        } else {
+            gather_side(&mut g, &rows, n, face);
+        }
+        // Per texel, its bright pieces summed in walk order.
+        g.bright_pieces.sort_by_key(|&(k, _)| k);
+        let mut summed = BrightPieces::new();
+        for (k, e) in g.bright_pieces {
+            match summed.last_mut() {
+                Some((last, s)) if *last == k => (0..3).for_each(|c| s[c] += e[c]),
+                _ => summed.push((k, e)),
+            }
+        }
+        // The gathered radiance over the solid angle gathered, so a constant comes back
+        // exactly (a texel no piece reached, not met in practice, takes the pixel under
+        // its centre). Texels come in order, as do their bright pieces.
+        let acc = &g.acc;
+        let mut pieces = summed.iter().peekable();
+        super::finish_face(env, bright, (n, face), faces, |k| {
+            let t = &acc[k];
+            let bright = match pieces.next_if(|&&(j, _)| j == k) {
+                Some(&(_, e)) => e,
+                None => [0.0; 3],
             };
-            if face == 2 || face == 3 {
-                gather_polar(&mut g, &rows, n, face);
-            } else {
-                gather_side(&mut g, &rows, n, face);
-            }
-            // Per texel, its bright pieces summed in walk order.
-            g.bright_pieces.sort_by_key(|&(k, _)| k);
-            let mut summed = BrightPieces::new();
-            for (k, e) in g.bright_pieces {
-                match summed.last_mut() {
-                    Some((last, s)) if *last == k => (0..3).for_each(|c| s[c] += e[c]),
-                    _ => summed.push((k, e)),
-                }
-            }
-            // The gathered radiance over the solid angle gathered, so a constant comes back
-            // exactly (a texel no piece reached, not met in practice, takes the pixel under
-            // its centre). Texels come in order, as do their bright pieces.
-            let acc = &g.acc;
-            let mut pieces = summed.iter().peekable();
-            super::finish_face(env, bright, (n, face), faces, |k| {
-                let t = &acc[k];
-                let bright = match pieces.next_if(|&&(j, _)| j == k) {
-                    Some(&(_, e)) => e,
-                    None => [0.0; 3],
-                };
-                (t[3] > 0.0).then(|| {
-                    (
-                        [0, 1, 2].map(|c| ((t[c] + bright[c]) / t[3]) as f32),
-                        [0, 1, 2].map(|c| (t[c] / t[3]) as f32),
-                    )
-                })
-            });
-            if let Ok(mut p) = pool.lock() {
-                p.push(g.acc);
-            }
+            (t[3] > 0.0).then(|| {
+                (
+                    [0, 1, 2].map(|c| ((t[c] + bright[c]) / t[3]) as f32),
+                    [0, 1, 2].map(|c| (t[c] / t[3]) as f32),
+                )
+            })
         });
-    Resampled {
-        skybox: Cube { size: n, data: sky },
-        dim: Cube { size: n, data: dim },
-    }
+        if let Ok(mut p) = pool.lock() {
+            p.push(g.acc);
+        }
+    })
 }
