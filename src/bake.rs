@@ -673,9 +673,12 @@ pub(crate) fn bake_in_pool(
     lut: Option<MadeLut>,
 ) -> Result<Baked> {
     let t = Instant::now();
+    crate::interrupt::check()?;
     let prepared = prepare(env, opts)?;
     let prepare_ms = ms(t);
+    crate::interrupt::check()?;
     let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts, lut)?;
+    crate::interrupt::check()?;
     baked.timings.prepare_ms = prepare_ms;
     baked.timings.bake_ms = ms(t);
     baked.sun = prepared.sun;
@@ -687,6 +690,7 @@ pub(crate) fn bake_in_pool(
 fn bake_inner(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<Baked> {
     let mut baked = bake_fast(env, opts, lut)?;
     if opts.quality == Quality::Reference {
+        crate::interrupt::check()?;
         reference_products(env, opts, &mut baked);
     }
     Ok(baked)
@@ -701,7 +705,7 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
     if let Some((plan, chain)) = baked.specular.as_mut() {
         let t = Instant::now();
         for (k, (l, c)) in plan.iter_mut().zip(chain.iter_mut()).enumerate() {
-            if opts.filters_level(Lobe::Ggx, k) {
+            if opts.filters_level(Lobe::Ggx, k) && !crate::interrupt::requested() {
                 let r = l.roughness as f64;
                 *c = reference::cube_of(l.size, |d| cells.specular_at(d, r));
                 l.samples = 0;
@@ -717,7 +721,7 @@ fn reference_products(env: &Environment, opts: &Options, baked: &mut Baked) {
     if let Some((plan, chain, reports)) = baked.sheen.as_mut() {
         let t = Instant::now();
         for (k, (l, c)) in plan.iter_mut().zip(chain.iter_mut()).enumerate() {
-            if !opts.filters_level(Lobe::Charlie, k) {
+            if !opts.filters_level(Lobe::Charlie, k) || crate::interrupt::requested() {
                 continue;
             }
             let r = l.roughness as f64;

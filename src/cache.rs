@@ -21,27 +21,42 @@ pub fn key(input_blake3: &str, opts: &Options) -> String {
 /// What an earlier bake in `out_dir` with key `key` left, if it is complete and unchanged:
 /// its files (bake.json last) and its parsed manifest.
 pub fn lookup(out_dir: &Path, key: &str) -> Option<(Vec<PathBuf>, serde_json::Value)> {
-    let manifest_path = out_dir.join("bake.json");
-    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&manifest_path).ok()?).ok()?;
-    if m.get("cache_key")?.as_str()? != key {
-        return None;
+    let (files, m) = verify(out_dir).ok()?;
+    (m.get("cache_key")?.as_str()? == key).then_some((files, m))
+}
+
+/// Checks that `dir` holds one complete bake: a bake.json whose every listed file is present
+/// with the BLAKE3 it records. Its files (bake.json last) and manifest, or what is wrong.
+pub fn verify(dir: &Path) -> Result<(Vec<PathBuf>, serde_json::Value), String> {
+    use std::io::Read;
+    let manifest_path = dir.join("bake.json");
+    let mut bytes = Vec::new();
+    std::fs::File::open(&manifest_path)
+        .and_then(|f| {
+            f.take(crate::manifest::MAX_MANIFEST_BYTES + 1)
+                .read_to_end(&mut bytes)
+        })
+        .map_err(|e| format!("{}: {e}", manifest_path.display()))?;
+    if bytes.len() as u64 > crate::manifest::MAX_MANIFEST_BYTES {
+        return Err(format!("{}: too large", manifest_path.display()));
     }
+    let m: serde_json::Value =
+        serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
     let mut files = Vec::new();
-    for product in m.get("products")?.as_object()?.values() {
-        for f in product
-            .get("files")
-            .and_then(|f| f.as_array())
-            .into_iter()
-            .flatten()
-        {
-            let path = out_dir.join(f.get("path")?.as_str()?);
-            let bytes = std::fs::read(&path).ok()?;
-            if blake3::hash(&bytes).to_hex().as_str() != f.get("blake3")?.as_str()? {
-                return None;
-            }
-            files.push(path);
+    for (name, hash) in crate::manifest::listed_files(&m) {
+        let path = dir.join(&name);
+        let mut h = blake3::Hasher::new();
+        let f = std::fs::File::open(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::io::copy(&mut std::io::BufReader::new(f), &mut h)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        if h.finalize().to_hex().as_str() != hash {
+            return Err(format!(
+                "{}: BLAKE3 differs from bake.json's",
+                path.display()
+            ));
         }
+        files.push(path);
     }
     files.push(manifest_path);
-    Some((files, m))
+    Ok((files, m))
 }

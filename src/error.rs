@@ -54,6 +54,10 @@ pub enum Error {
         /// What the OS said.
         source: std::io::Error,
     },
+    /// A stop was requested (Ctrl-C, SIGTERM, [`crate::interrupt::request`]) before the bake
+    /// was committed: nothing was written, the output directory is as it was.
+    #[error("interrupted: the bake stopped before its commit; the output directory is unchanged")]
+    Interrupted,
     /// Encoding an output failed.
     #[error("{path}: cannot encode: {reason}")]
     Encode {

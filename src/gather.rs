@@ -230,7 +230,7 @@ unsafe fn corner_sums_avx2<const LEVELS: usize>(
     }
     let corner = |k: usize| {
         let a = acc[k / 2];
-        Vec4::from(if k % 2 == 0 {
+        Vec4::from(if k.is_multiple_of(2) {
             _mm256_castps256_ps128(a)
         } else {
             _mm256_extractf128_ps::<1>(a)

@@ -252,6 +252,23 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    // SAFETY: restoring the default action at startup, before any thread exists: a closed
+    // pipe (`iblbake info F | head`) ends the process quietly, as it ends other Unix tools.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    iblbake::interrupt::install_handlers();
+    let code = run_cli();
+    match iblbake::interrupt::signal() {
+        // Stopped by a signal before its commit: the status a shell expects of it. A bake
+        // that committed before the signal was seen succeeded, and says so.
+        Some(sig) if code != ExitCode::SUCCESS => ExitCode::from((128 + sig).min(255) as u8),
+        _ => code,
+    }
+}
+
+fn run_cli() -> ExitCode {
     let cli = Cli::parse();
     if let Command::Batch {
         manifest,
@@ -561,18 +578,9 @@ fn write_preview(dir: &Path, out: &Path) -> Result<(usize, usize), String> {
     Ok((sheet.width, sheet.height))
 }
 
-/// Writes `bytes` to `out` atomically (staged beside it, then renamed).
+/// Writes `bytes` to `out` atomically (an exclusive temporary beside it, then renamed).
 fn write_file(out: &Path, bytes: &[u8]) -> Result<(), String> {
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
-    let name = out
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or_else(|| format!("{}: not a file name", out.display()))?;
-    let mut st =
-        output::Staging::new(parent.unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
-    st.add(name, bytes).map_err(|e| e.to_string())?;
-    st.commit().map_err(|e| e.to_string())?;
-    Ok(())
+    iblbake::write_file(out, bytes).map_err(|e| e.to_string())
 }
 
 /// Reads `path` and plans its bake.
@@ -610,10 +618,7 @@ fn batch_merge(path: &Path, dirs: &[PathBuf], json: bool) -> Result<bool, String
     let merged = iblbake::batch::merge(&m, &hash, base, dirs).map_err(|e| e.to_string())?;
     let text = serde_json::to_string_pretty(&merged).map_err(|e| e.to_string())?;
     let out = dirs[0].join("merged.json");
-    let mut st = output::Staging::new(&dirs[0]).map_err(|e| e.to_string())?;
-    st.add("merged.json", text.as_bytes())
-        .map_err(|e| e.to_string())?;
-    st.commit().map_err(|e| e.to_string())?;
+    write_file(&out, text.as_bytes())?;
     if json {
         println!("{text}");
     }
@@ -670,6 +675,9 @@ fn batch(
                 m.job[k].out.display()
             );
         }
+        if iblbake::interrupt::requested() {
+            break;
+        }
         let r = batch::run_job(&m, k, base);
         let line = match &r.error {
             Some(e) => format!("job {k}: failed: {e}"),
@@ -690,10 +698,7 @@ fn batch(
             failed,
         };
         let text = serde_json::to_vec_pretty(&summary).map_err(|e| e.to_string())?;
-        let mut st = output::Staging::new(dir).map_err(|e| e.to_string())?;
-        st.add(&batch::summary_name(shard), &text)
-            .map_err(|e| e.to_string())?;
-        st.commit().map_err(|e| e.to_string())?;
+        write_file(&dir.join(batch::summary_name(shard)), &text)?;
     }
     if json {
         let summary = serde_json::json!({

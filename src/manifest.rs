@@ -328,3 +328,33 @@ pub struct ProductsInfo {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub brdf_lut: Option<LutInfo>,
 }
+
+/// The largest bake.json iblbake reads back (its own are a few tens of KB).
+pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
+
+/// Every file a parsed bake.json lists (products, the sun's code, the profile's extras) as
+/// `(path relative to its directory, BLAKE3 hex)`; bake.json itself is not among them. Paths
+/// that are not one plain file name are left out.
+pub fn listed_files(m: &serde_json::Value) -> Vec<(String, String)> {
+    let mut lists: Vec<&serde_json::Value> = Vec::new();
+    if let Some(products) = m.get("products").and_then(|p| p.as_object()) {
+        lists.extend(products.values().filter_map(|p| p.get("files")));
+    }
+    lists.extend(m.get("sun").and_then(|s| s.get("files")));
+    lists.extend(m.get("profile_files"));
+    let mut out = Vec::new();
+    for f in lists.into_iter().filter_map(|l| l.as_array()).flatten() {
+        let (Some(path), Some(hash)) = (
+            f.get("path").and_then(|p| p.as_str()),
+            f.get("blake3").and_then(|h| h.as_str()),
+        ) else {
+            continue;
+        };
+        let plain =
+            !path.is_empty() && path != "." && path != ".." && !path.contains(['/', '\\', '\0']);
+        if plain {
+            out.push((path.to_string(), hash.to_string()));
+        }
+    }
+    out
+}

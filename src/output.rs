@@ -1,9 +1,10 @@
-//! From products to files: encode each, stage it beside its final name, and rename
-//! everything into place only once the whole bake succeeded, bake.json last. A failed
-//! bake leaves an earlier one untouched and no partial file behind.
+//! From products to files: encode each, stage it in a directory of its own beside the target,
+//! and swap that directory in once the whole bake succeeded ([`crate::commit`]). A failed,
+//! stopped or killed bake leaves an earlier one untouched.
 
 use crate::bake::{self, Baked, Options};
 use crate::brdf::Lobe;
+use crate::commit::StagedDir as Staging;
 use crate::cube::Cube;
 use crate::encode::{self, ImageData, Precision};
 use crate::error::{Error, Result};
@@ -15,115 +16,6 @@ use crate::{OutputFormat, Outputs};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// Files written to temporary names, renamed into place by [`Staging::commit`].
-pub struct Staging {
-    dir: PathBuf,
-    staged: Vec<(PathBuf, PathBuf)>,
-    committed: bool,
-    protect: Option<PathBuf>,
-}
-
-impl Staging {
-    /// Stages files into `dir` (created if missing).
-    pub fn new(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(|source| Error::Write {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        Ok(Staging {
-            dir: dir.to_path_buf(),
-            staged: Vec::new(),
-            committed: false,
-            protect: None,
-        })
-    }
-
-    /// Refuses any output that would replace `input`.
-    pub fn protect(mut self, input: &Path) -> Self {
-        self.protect = Some(input.to_path_buf());
-        self
-    }
-
-    /// Writes `bytes` under a temporary name for final name `name`.
-    pub fn add(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
-        self.add_all(&[(name, bytes)])
-    }
-
-    /// [`Staging::add`] of every `(name, bytes)`, written in parallel, staged in this order.
-    pub fn add_all(&mut self, files: &[(&str, &[u8])]) -> Result<()> {
-        let written: Vec<Result<(PathBuf, PathBuf)>> = files
-            .par_iter()
-            .map(|&(name, bytes)| self.write_temporary(name, bytes))
-            .collect();
-        // Every file written is staged (and so removed again if the bake fails) before the
-        // first failure, in this order, is reported.
-        let mut first_error = None;
-        for w in written {
-            match w {
-                Ok(pair) => self.staged.push(pair),
-                Err(e) => {
-                    first_error.get_or_insert(e);
-                }
-            }
-        }
-        first_error.map_or(Ok(()), Err)
-    }
-
-    /// Writes `bytes` to the temporary name for `name`: (temporary, final) paths.
-    fn write_temporary(&self, name: &str, bytes: &[u8]) -> Result<(PathBuf, PathBuf)> {
-        let dest = self.dir.join(name);
-        if let Some(p) = &self.protect {
-            if same_file(&dest, p) {
-                return Err(Error::Option(format!(
-                    "{}: the bake would overwrite its own input",
-                    p.display()
-                )));
-            }
-        }
-        let tmp = self
-            .dir
-            .join(format!(".{name}.iblbake-{}.tmp", std::process::id()));
-        std::fs::write(&tmp, bytes).map_err(|source| Error::Write {
-            path: dest.clone(),
-            source,
-        })?;
-        Ok((tmp, dest))
-    }
-
-    /// Renames every staged file into place, in the order added. Destinations that could not
-    /// be replaced (a directory in the way) fail the commit before anything is renamed.
-    pub fn commit(mut self) -> Result<Vec<PathBuf>> {
-        for (_, dest) in &self.staged {
-            if dest.is_dir() {
-                return Err(Error::Write {
-                    path: dest.clone(),
-                    source: std::io::Error::other("a directory is in the way"),
-                });
-            }
-        }
-        let mut done = Vec::new();
-        for (tmp, dest) in &self.staged {
-            std::fs::rename(tmp, dest).map_err(|source| Error::Write {
-                path: dest.clone(),
-                source,
-            })?;
-            done.push(dest.clone());
-        }
-        self.committed = true;
-        Ok(done)
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        if !self.committed {
-            for (tmp, _) in &self.staged {
-                let _ = std::fs::remove_file(tmp);
-            }
-        }
-    }
-}
 
 fn hash(bytes: &[u8]) -> String {
     blake3::hash(bytes).to_hex().to_string()
@@ -394,13 +286,6 @@ fn stage_lut(
     Ok((files, clamped))
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
-}
-
 /// Loads `input`, bakes it with `opts` and writes every product and bake.json into `out_dir`,
 /// unless (without `force`) `out_dir` already holds this very bake.
 pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Result<Outputs> {
@@ -419,6 +304,7 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
             || bake::lut_product(opts),
         );
         let loaded = loaded?;
+        crate::interrupt::check()?;
         let baked = bake::bake_in_pool(&loaded.env, opts, Some(lut))?;
         Ok((loaded, baked))
     })
@@ -467,7 +353,7 @@ pub fn write(
     cache_key: String,
 ) -> Result<Outputs> {
     let encode_start = std::time::Instant::now();
-    let mut st = Staging::new(out_dir)?.protect(input_path);
+    let mut st = Staging::new(out_dir)?.protect(&input::input_files(input_path));
     let views =
         (opts.latlong && opts.format.exr()).then_some((loaded.env.width, loaded.env.height));
     let mut products = ProductsInfo::default();

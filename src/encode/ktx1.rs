@@ -88,7 +88,7 @@ pub fn encode_cube(
         push_u32(&mut out, face as u32);
         for f in 0..6 {
             out.extend_from_slice(&bytes[f * face..(f + 1) * face]);
-            while out.len() % 4 != 0 {
+            while !out.len().is_multiple_of(4) {
                 out.push(0);
             }
         }

@@ -67,14 +67,14 @@ fn key_value(key: &str, value: &[u8]) -> Vec<u8> {
     out.extend_from_slice(key.as_bytes());
     out.push(0);
     out.extend_from_slice(value);
-    while out.len() % 4 != 0 {
+    while !out.len().is_multiple_of(4) {
         out.push(0);
     }
     out
 }
 
 fn pad_to(out: &mut Vec<u8>, align: usize) {
-    while out.len() % align != 0 {
+    while !out.len().is_multiple_of(align) {
         out.push(0);
     }
 }

@@ -232,6 +232,15 @@ pub fn hash_file(path: &Path) -> Result<String> {
     Ok(h.finalize().to_hex().to_string())
 }
 
+/// The files the input `path` names: itself, or six face files (none that do not resolve).
+pub fn input_files(path: &Path) -> Vec<PathBuf> {
+    if faces::is_faces(path) {
+        faces::resolve(path).map(Vec::from).unwrap_or_default()
+    } else {
+        vec![path.to_path_buf()]
+    }
+}
+
 /// BLAKE3 of the input `path` names: the file's, or for six face files the BLAKE3 of their
 /// six hashes in face order.
 pub fn hash_input(path: &Path) -> Result<String> {

@@ -38,7 +38,10 @@ impl Source {
     /// Prepares `env` (box-filtered by whole factors to at most 1024 pixels wide).
     pub fn new(env: &Environment) -> Self {
         let mut k = 1;
-        while env.width / k > 1024 && env.width % (2 * k) == 0 && env.height % (2 * k) == 0 {
+        while env.width / k > 1024
+            && env.width.is_multiple_of(2 * k)
+            && env.height.is_multiple_of(2 * k)
+        {
             k *= 2;
         }
         let (w, h) = (env.width / k, env.height / k);

@@ -616,7 +616,7 @@ pub struct Sources<'a> {
 /// Texels of a level `size` wide whose error is estimated: about 1500 of them, or all.
 fn in_estimate_subset(i: usize, size: usize) -> bool {
     let stride = (6 * size * size / 1536).max(1) as u64;
-    stride == 1 || sampling_hash(i as u64) % stride == 0
+    stride == 1 || sampling_hash(i as u64).is_multiple_of(stride)
 }
 
 fn sampling_hash(x: u64) -> u64 {
