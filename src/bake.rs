@@ -199,12 +199,13 @@ impl Options {
                 self.irradiance_size
             ));
         }
-        if self.lut_size == 0 || self.lut_size > 4096 {
-            return bad(format!("--lut-size {} is outside 1..=4096", self.lut_size));
-        }
-        if self.lut_samples == Some(0) {
-            return bad("--lut-samples must be at least 1".into());
-        }
+        crate::limits::check_lut(
+            self.lut_size,
+            self.lut_samples,
+            ("--lut-size", "--lut-samples"),
+        )
+        .map_err(Error::Option)?;
+        crate::limits::check_threads(self.threads).map_err(Error::Option)?;
         for (name, v) in [("specular", self.specular_size), ("sheen", self.sheen_size)] {
             if let Some(v) = v {
                 if v == 0 || v > self.size {
@@ -230,6 +231,15 @@ impl Options {
                     s.len(),
                     self.specular_plan().len()
                 ));
+            }
+            use crate::limits::{MAX_SAMPLES, MIN_SAMPLES};
+            for (k, &n) in s.iter().enumerate() {
+                // Level 0 copies the skybox and takes no samples.
+                if k > 0 && !(MIN_SAMPLES..=MAX_SAMPLES).contains(&n) {
+                    return bad(format!(
+                        "--samples {n} (level {k}) is outside {MIN_SAMPLES}..={MAX_SAMPLES}: a level's error estimate compares N samples with N/2"
+                    ));
+                }
             }
         }
         if !self.lod_bias.is_finite() || !self.bright_factor.is_finite() {
@@ -275,10 +285,16 @@ impl Options {
             }
         }
         if let Some(e) = self.max_error {
-            if !(e > 0.0 && e < 1.0) {
-                return bad(format!("--max-error {e} is outside (0, 1)"));
+            if !(crate::limits::MIN_MAX_ERROR..1.0).contains(&e) {
+                return bad(format!(
+                    "--max-error {e} is outside [{}, 1)",
+                    crate::limits::MIN_MAX_ERROR
+                ));
             }
         }
+        let need = self.memory_estimate();
+        crate::limits::check_memory(&format!("a bake at --size {}", self.size), need)
+            .map_err(Error::Option)?;
         self.precision.available()?;
         self.profile.check(self)?;
         if let Some(z) = self.zstd {
@@ -298,6 +314,25 @@ impl Options {
             }
         }
         Ok(())
+    }
+
+    /// About the most memory the cube products of a bake with these options hold at once,
+    /// in bytes (the input's pixels are checked when its header is read): each chain in f32
+    /// RGB with its mips, and its encoded bytes beside it; `None` past `u64`.
+    pub fn memory_estimate(&self) -> Option<u64> {
+        let cube = |n: usize| crate::limits::product(&[6, n as u64, n as u64, 12 * 4 / 3]);
+        let p = self.products_to_bake();
+        let mut chains = vec![cube(self.size)?];
+        if p.contains(Products::SPECULAR) {
+            chains.push(cube(self.chain_size())?);
+        }
+        if p.contains(Products::SHEEN) {
+            chains.push(cube(self.sheen_size.unwrap_or(self.size))?);
+        }
+        let sum = chains.iter().try_fold(0u64, |a, &b| a.checked_add(b))?;
+        // The encoded files (at most as large as the floats) and working copies beside them:
+        // a 2048-px default draft bake peaks at 1.93 GB against 2.0 GB estimated.
+        sum.checked_mul(5).map(|b| b / 2)
     }
 
     /// These options with the profile `p` and its engine's own texel precision and zstd level.
@@ -626,6 +661,23 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
             pixels: env.pixels.iter().map(|p| p.map(|v| v * k)).collect(),
         }
     });
+    if let Some(e) = &exposed {
+        // Scaled up, a value may pass what the products integrate without overflow.
+        let limit = crate::limits::MAX_INPUT_VALUE;
+        if let Some(i) = e
+            .pixels
+            .iter()
+            .position(|p| p.iter().any(|&v| v.is_nan() || v > limit))
+        {
+            return Err(Error::Option(format!(
+                "--exposure {} lifts pixel (col {}, row {}) to {:e}, above {limit:e}, the most iblbake integrates without overflow",
+                opts.exposure_ev,
+                i % e.width,
+                i / e.width,
+                e.pixels[i].iter().fold(0f32, |a, &b| a.max(b))
+            )));
+        }
+    }
     let rotated =
         crate::input::rotate::yaw(exposed.as_ref().unwrap_or(env), rotate_deg).or(exposed);
     let base = rotated.as_ref().unwrap_or(env);

@@ -18,6 +18,7 @@ pub fn describe(path: &Path) -> Result<String> {
     let mut s = String::new();
     if bytes.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0']) {
         let r = ktx2::Reader::new(&bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
+        crate::encode::ktx2::check(&bytes).map_err(bad)?;
         let h = r.header();
         let _ = writeln!(s, "{}: KTX2", path.display());
         let _ = writeln!(
@@ -52,6 +53,7 @@ pub fn describe(path: &Path) -> Result<String> {
         }
     } else if bytes.starts_with(&crate::encode::ktx1::IDENTIFIER) {
         let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(format!("bad KTX1: {e}")))?;
+        k.check().map_err(|e| bad(format!("bad KTX1: {e}")))?;
         let format = match crate::encode::ktx1::precision_of(k.gl[3]) {
             Some(crate::Precision::B10g11r11) => "R11F_G11F_B10F".to_string(),
             Some(crate::Precision::Half) => "RGB16F".to_string(),

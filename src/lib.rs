@@ -32,6 +32,7 @@ pub mod gather;
 pub mod info;
 pub mod input;
 pub mod interrupt;
+pub mod limits;
 pub mod manifest;
 pub mod metrics;
 pub mod output;

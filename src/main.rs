@@ -17,6 +17,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The most memory a file's header or the options may make iblbake allocate: bytes, or
+    /// with K, M, G or T (binary). Default: half the machine's memory.
+    #[arg(long, global = true, value_parser = iblbake::limits::parse_bytes)]
+    max_memory: Option<u64>,
 }
 
 // Parsed once per run: the size of the `Bake` variant costs nothing.
@@ -270,6 +274,9 @@ fn main() -> ExitCode {
 
 fn run_cli() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(bytes) = cli.max_memory {
+        iblbake::limits::set_max_memory(bytes);
+    }
     if let Command::Batch {
         manifest,
         shard,
@@ -503,9 +510,8 @@ fn run(cmd: Command) -> Result<(), String> {
             precision,
             emit,
         } => {
-            if samples == Some(0) {
-                return Err("invalid option: --samples must be at least 1".into());
-            }
+            iblbake::limits::check_lut(size, samples, ("--size", "--samples"))
+                .map_err(|e| format!("invalid option: {e}"))?;
             let lut = match samples {
                 None => iblbake::products::lut::bake_quadrature(size, size, geometry),
                 Some(n) => iblbake::products::lut::bake(size, size, n, geometry),

@@ -66,7 +66,7 @@ fn the_content_decides_the_format_not_the_extension() {
     // A PNG named .exr is read as the PNG it is: this one is truncated.
     let png = dir.path().join("picture.exr");
     std::fs::write(&png, b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR").unwrap();
-    assert!(error_of(&png).contains("bad PNG/JPEG data"));
+    assert!(error_of(&png).contains("the PNG ends before its IEND chunk"));
     let gif = dir.path().join("picture.hdr");
     std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00\x00\x00\x00").unwrap();
     assert!(error_of(&gif).contains("unknown signature"));

@@ -50,6 +50,7 @@ pub fn decode_blocks(bytes: &[u8], w: usize, h: usize, faces: usize) -> Vec<f32>
         for j in 0..by {
             for i in 0..bx {
                 let k = (f * by + j) * bx + i;
+                // decode_level refuses a short level before it comes here.
                 let Some(src) = bytes.get(k * 16..k * 16 + 16) else {
                     return out;
                 };

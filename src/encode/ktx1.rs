@@ -189,6 +189,29 @@ impl Ktx1 {
             .map(|(_, v)| String::from_utf8_lossy(v).into_owned())
     }
 
+    /// Checks that every face of every level holds the bytes its size takes (formats iblbake
+    /// reads; others pass unchecked).
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let Some(precision) = precision_of(self.gl[3]) else {
+            return Ok(());
+        };
+        for (k, faces) in self.levels.iter().enumerate() {
+            let n = (self.width as usize >> k.min(63)).max(1);
+            let m = (self.height.max(1) as usize >> k.min(63)).max(1);
+            let expected = super::level_bytes(precision, 3, (n, m, 1));
+            for f in faces {
+                if expected != Some(f.len() as u64) {
+                    return Err(format!(
+                        "level {k} holds {} bytes a face; a {n}x{m} face takes {}",
+                        f.len(),
+                        expected.map_or("more than 2^64".into(), |e| e.to_string())
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The texels of level `k`, all faces, as RGB floats.
     pub fn level_rgb(&self, k: usize) -> std::result::Result<Vec<f32>, String> {
         let precision = precision_of(self.gl[3])

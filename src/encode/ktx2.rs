@@ -345,6 +345,57 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f3
     decode_levels(bytes, usize::MAX)
 }
 
+/// A level's `(width, height, faces x layers)` and its byte size.
+type LevelSize = ((usize, usize, usize), u64);
+
+/// Each level's `(width, height, faces x layers)` and byte size, checked against what the
+/// level index declares (its uncompressed length where supercompressed, else its length),
+/// before anything is inflated or decoded.
+fn level_sizes(
+    r: &ktx2::Reader<&[u8]>,
+    precision: Precision,
+    channels: usize,
+) -> std::result::Result<Vec<LevelSize>, String> {
+    let h = r.header();
+    let faces = h.face_count.max(1) as usize;
+    let layers = h.layer_count.max(1) as usize * h.pixel_depth.max(1) as usize;
+    let mut out = Vec::new();
+    for (k, level) in r.levels().enumerate() {
+        let size = (
+            (h.pixel_width as usize >> k.min(63)).max(1),
+            (h.pixel_height.max(1) as usize >> k.min(63)).max(1),
+            faces * layers,
+        );
+        let expected = super::level_bytes(precision, channels, size)
+            .ok_or_else(|| format!("level {k}'s size overflows"))?;
+        let declared = match h.supercompression_scheme {
+            None => level.data.len() as u64,
+            Some(_) => level.uncompressed_byte_length,
+        };
+        if declared != expected {
+            return Err(format!(
+                "level {k} declares {declared} bytes; a {}x{} level of {} face(s) of {} takes {expected}",
+                size.0,
+                size.1,
+                size.2,
+                precision.name()
+            ));
+        }
+        out.push((size, expected));
+    }
+    Ok(out)
+}
+
+/// Checks that every level of a KTX2 file in a format iblbake reads holds the bytes its
+/// header promises (other formats pass unchecked).
+pub fn check(bytes: &[u8]) -> std::result::Result<(), String> {
+    let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
+    match r.header().format.and_then(precision_of) {
+        Some((precision, channels)) => level_sizes(&r, precision, channels).map(|_| ()),
+        None => Ok(()),
+    }
+}
+
 /// [`decode`] of the `max_levels` finest levels only.
 pub fn decode_levels(
     bytes: &[u8],
@@ -356,22 +407,25 @@ pub fn decode_levels(
         .format
         .and_then(precision_of)
         .ok_or_else(|| format!("unsupported KTX2 format {}", format_name(h.format)))?;
-    let faces = h.face_count.max(1) as usize;
     let mut out = Vec::new();
-    for (k, level) in r.levels().enumerate().take(max_levels) {
+    for (k, (level, (size, expected))) in r
+        .levels()
+        .zip(level_sizes(&r, precision, channels)?)
+        .enumerate()
+        .take(max_levels)
+    {
         let raw = match h.supercompression_scheme {
-            None => level.data.to_vec(),
+            None => std::borrow::Cow::Borrowed(level.data),
             Some(SupercompressionScheme::Zstandard) => {
-                zstd_inflate(level.data, level.uncompressed_byte_length as usize)?
+                crate::limits::check_memory(&format!("level {k}"), Some(expected))?;
+                std::borrow::Cow::Owned(zstd_inflate(level.data, expected as usize)?)
             }
             Some(s) => return Err(format!("unsupported supercompression {s:?}")),
         };
-        let size = (
-            (h.pixel_width as usize >> k).max(1),
-            (h.pixel_height.max(1) as usize >> k).max(1),
-            faces,
+        out.push(
+            super::decode_level(precision, channels, size, &raw)
+                .map_err(|e| format!("level {k}: {e}"))?,
         );
-        out.push(super::decode_level(precision, channels, size, &raw).map_err(|e| e.to_string())?);
     }
     Ok((precision, channels, out))
 }

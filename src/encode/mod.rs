@@ -178,15 +178,50 @@ pub fn encode_level(
     Ok((out, clamped))
 }
 
+/// The bytes one level of `precision` takes: `w x h` texels on `faces` faces of `channels`
+/// channels (block formats in 4x4 blocks of 16 bytes); `None` past `u64`.
+pub fn level_bytes(
+    precision: Precision,
+    channels: usize,
+    (w, h, faces): (usize, usize, usize),
+) -> Option<u64> {
+    let (w, h, faces, c) = (w as u64, h as u64, faces as u64, channels as u64);
+    let p = crate::limits::product;
+    match precision {
+        Precision::Half => p(&[w, h, faces, c, 2]),
+        Precision::Float32 => p(&[w, h, faces, c, 4]),
+        Precision::Rgb9e5 | Precision::B10g11r11 => p(&[w, h, faces, 4]),
+        Precision::Bc6h => p(&[w.div_ceil(4), h.div_ceil(4), faces, 16]),
+    }
+}
+
 /// Decodes one level's bytes of `format` back to floats (4 channels for the RGB-only packed
 /// and block formats, alpha 1); the inverse of [`encode_level`], for `info`, `stats` and
-/// tests.
+/// tests. Bytes of another length than the level's size takes are refused, and so is a
+/// level whose floats would exceed the memory budget.
 pub fn decode_level(
     precision: Precision,
     channels: usize,
     (w, h, faces): (usize, usize, usize),
     bytes: &[u8],
-) -> Result<Vec<f32>> {
+) -> std::result::Result<Vec<f32>, String> {
+    let expected = level_bytes(precision, channels, (w, h, faces));
+    if expected != Some(bytes.len() as u64) {
+        return Err(format!(
+            "a {w}x{h} level of {faces} face(s) in {} takes {} bytes; the file holds {}",
+            precision.name(),
+            expected.map_or("more than 2^64".to_string(), |e| e.to_string()),
+            bytes.len()
+        ));
+    }
+    let out_channels = match precision {
+        Precision::Half | Precision::Float32 => channels as u64,
+        _ => 4,
+    };
+    crate::limits::check_memory(
+        "the decoded level",
+        crate::limits::product(&[w as u64, h as u64, faces as u64, out_channels, 4]),
+    )?;
     let words = || {
         bytes
             .chunks_exact(4)
@@ -217,7 +252,10 @@ pub fn decode_level(
             #[cfg(not(feature = "bc6h"))]
             {
                 let _ = (channels, w, h, faces);
-                return Precision::Bc6h.available().map(|_| Vec::new());
+                return Precision::Bc6h
+                    .available()
+                    .map(|_| Vec::new())
+                    .map_err(|e| e.to_string());
             }
         }
     })

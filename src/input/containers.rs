@@ -108,16 +108,27 @@ pub fn dds_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
         Some(DxgiFormat::R32G32B32_Float) => 3,
         _ => channels,
     };
-    let face_bytes = match precision {
-        Precision::Bc6h => w.div_ceil(4) * h.div_ceil(4) * 16,
-        Precision::Half => w * h * 8,
-        Precision::Float32 => w * h * 4 * stored,
-        _ => w * h * 4,
-    };
+    let face_bytes = encode::level_bytes(precision, stored, (w, h, 1))
+        .and_then(|b| usize::try_from(b).ok())
+        .ok_or("the DDS faces' size overflows")?;
     // Each face holds its whole mip chain before the next face starts.
     let stride = dds
         .get_array_stride()
         .map_err(|e| format!("bad DDS: {e}"))? as usize;
+    let needed = stride
+        .checked_mul(5)
+        .and_then(|s| s.checked_add(face_bytes))
+        .ok_or("the DDS faces' size overflows")?;
+    if needed > dds.data.len() {
+        return Err(format!(
+            "DDS data ends before its six faces ({needed} bytes promised, {} held)",
+            dds.data.len()
+        ));
+    }
+    crate::limits::check_memory(
+        "the DDS cube",
+        crate::limits::product(&[6, w as u64, h as u64, 16]),
+    )?;
     let mut floats = Vec::with_capacity(6 * w * h * 4);
     for f in 0..6 {
         let face = dds

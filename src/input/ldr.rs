@@ -15,7 +15,21 @@ pub fn srgb_to_linear(v: f32) -> f32 {
 /// Decodes PNG or JPEG bytes to linear RGB: `(width, height, pixels)`.
 #[cfg(feature = "ldr")]
 pub fn decode(bytes: &[u8]) -> Result<(usize, usize, Vec<Rgb>), String> {
-    let img = image::load_from_memory(bytes).map_err(|e| format!("bad PNG/JPEG data: {e}"))?;
+    if bytes.starts_with(&[0xFF, 0xD8]) && !jpeg_is_complete(bytes) {
+        return Err("the JPEG ends before its image data does (no end-of-image marker after its last scan): truncated".into());
+    }
+    if bytes.starts_with(b"\x89PNG") && !bytes.windows(8).any(|w| w == b"IEND\xAE\x42\x60\x82") {
+        return Err("the PNG ends before its IEND chunk: truncated".into());
+    }
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("bad PNG/JPEG data: {e}"))?;
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(crate::limits::max_memory());
+    reader.limits(limits);
+    let img = reader
+        .decode()
+        .map_err(|e| format!("bad PNG/JPEG data: {e}"))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     let pixels = match img.color().bytes_per_pixel() / img.color().channel_count() {
         1 => {
@@ -35,6 +49,15 @@ pub fn decode(bytes: &[u8]) -> Result<(usize, usize, Vec<Rgb>), String> {
             .collect(),
     };
     Ok((w, h, pixels))
+}
+
+/// Whether a JPEG's last scan (`SOS`, FF DA) is followed by its end-of-image marker (FF D9):
+/// in entropy-coded data FF is only followed by 00 or a restart marker, so a file cut inside
+/// its image data lacks it. A decoder would fill what is missing with grey.
+#[cfg(feature = "ldr")]
+fn jpeg_is_complete(b: &[u8]) -> bool {
+    let sos = b.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    sos.is_some_and(|i| b[i..].windows(2).any(|w| w == [0xFF, 0xD9]))
 }
 
 /// Without the `ldr` feature, PNG and JPEG input is refused.

@@ -157,6 +157,8 @@ impl Environment {
                         } else if *v < 0.0 {
                             *v = 0.0;
                             neg += 1;
+                        } else if *v > crate::limits::MAX_INPUT_VALUE {
+                            return (neg, bad, Some((ci * CHUNK + j, c, *v)));
                         }
                     }
                 }
@@ -164,6 +166,17 @@ impl Environment {
             })
             .collect();
         for (neg, bad, first) in chunks {
+            if let Some((i, channel, value)) = first.filter(|f| f.2.is_finite()) {
+                return Err(decode_err(
+                    path,
+                    format!(
+                        "value {value:e} at pixel (col {}, row {}), channel {channel}, is above {:e}, the most iblbake integrates without overflow; scale the input down (--exposure -N)",
+                        i % self.width,
+                        i / self.width,
+                        crate::limits::MAX_INPUT_VALUE
+                    ),
+                ));
+            }
             if let Some((i, channel, value)) = first {
                 return Err(Error::NonFinite {
                     path: path.to_path_buf(),
@@ -205,6 +218,12 @@ fn check_size(path: &Path, w: u64, h: u64) -> Result<()> {
             format!("image is {w}x{h}, more than the {MAX_PIXELS} pixels accepted"),
         ));
     }
+    // Decoded as f32 RGB, with the decoder's own buffer beside it (the EXR path peaks at 1.4x).
+    crate::limits::check_memory(
+        &format!("a {w}x{h} image"),
+        crate::limits::product(&[w, h, 12 * 3 / 2]),
+    )
+    .map_err(|r| decode_err(path, r))?;
     Ok(())
 }
 

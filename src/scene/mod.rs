@@ -717,24 +717,27 @@ impl Reader<'_> {
                 .decode(payload)
                 .map_err(|e| format!("data URI: {e}"));
         }
-        let rel = percent_decode(uri);
-        let file = self
-            .path
-            .parent()
-            .unwrap_or_else(|| Path::new("."))
-            .join(rel);
+        let dir = match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let file = uri_file(dir, uri)?;
         std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))
     }
 }
 
-/// Decodes `%xx` escapes of a relative URI.
+/// Decodes `%xx` escapes of a relative URI (an escape that is not two hex digits stays as
+/// written).
 fn percent_decode(s: &str) -> String {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
     while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let Ok(v) = u8::from_str_radix(&s[i + 1..i + 3], 16) {
+        if b[i] == b'%' {
+            let hex = b
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok());
+            if let Some(v) = hex.and_then(|h| u8::from_str_radix(h, 16).ok()) {
                 out.push(v);
                 i += 3;
                 continue;
@@ -744,6 +747,45 @@ fn percent_decode(s: &str) -> String {
         i += 1;
     }
     String::from_utf8_lossy(&out).into_owned()
+}
+
+/// The largest file a scene's URI may name.
+pub const MAX_URI_BYTES: u64 = 256 << 20;
+
+/// The file a relative URI names under `dir`, if it is a regular file inside `dir` (no
+/// scheme, no absolute path, no `..` or symlink leading out, no device or FIFO) of at most
+/// [`MAX_URI_BYTES`]; else why not.
+fn uri_file(dir: &Path, uri: &str) -> std::result::Result<PathBuf, String> {
+    let rel = percent_decode(uri);
+    let scheme = uri.split_once(':').is_some_and(|(s, _)| {
+        s.len() > 1
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+    });
+    if scheme || rel.starts_with('/') || rel.starts_with('\\') || rel.contains('\0') {
+        return Err(format!(
+            "uri {uri:?}: only data URIs and relative paths are read"
+        ));
+    }
+    let file = dir.join(&rel);
+    let (Ok(real_dir), Ok(real)) = (dir.canonicalize(), file.canonicalize()) else {
+        return Err(format!("{}: not found", file.display()));
+    };
+    if !real.starts_with(&real_dir) {
+        return Err(format!("uri {uri:?} leads out of the scene's folder"));
+    }
+    let meta = std::fs::metadata(&real).map_err(|e| format!("{}: {e}", file.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{}: not a regular file", file.display()));
+    }
+    if meta.len() > MAX_URI_BYTES {
+        return Err(format!(
+            "{}: {} bytes, more than the {MAX_URI_BYTES} a scene's file may hold",
+            file.display(),
+            meta.len()
+        ));
+    }
+    Ok(real)
 }
 
 /// Min and max of every channel of a PNG or JPEG, in `[0, 1]` (alpha 1 when absent).
