@@ -80,6 +80,91 @@ pub struct Manifest {
     pub defaults: JobOptions,
     /// The jobs, in order (`[[job]]` in TOML, `"job": [...]` in JSON).
     pub job: Vec<Job>,
+    /// Whether a job may write outside the manifest's directory (`allow_outside = true`).
+    #[serde(default)]
+    pub allow_outside: bool,
+}
+
+/// `path` made absolute and rid of `.` and `..` as written (and of symlinks where it exists).
+fn normal(path: &Path) -> PathBuf {
+    let path = if path.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        path
+    };
+    if let Ok(real) = path.canonicalize() {
+        return real;
+    }
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    // A missing tail under an existing, linked head: resolve the head.
+    let mut head = out.clone();
+    let mut tail = Vec::new();
+    while !head.exists() {
+        match head.file_name() {
+            Some(n) => tail.push(n.to_os_string()),
+            None => return out,
+        }
+        head.pop();
+    }
+    let mut real = head.canonicalize().unwrap_or(head);
+    real.extend(tail.iter().rev());
+    real
+}
+
+impl Manifest {
+    /// Refuses, before any job runs, jobs whose output directories are the same or nest, a
+    /// job whose input lies inside a job's output, and (without `allow_outside`) an output
+    /// outside `base`, the manifest's directory.
+    pub fn check(&self, base: &Path) -> Result<()> {
+        let bad = |m: String| Err(Error::Option(m));
+        let outs: Vec<PathBuf> = self
+            .job
+            .iter()
+            .map(|j| normal(&base.join(&j.out)))
+            .collect();
+        let root = normal(base);
+        for (i, a) in outs.iter().enumerate() {
+            if !self.allow_outside && !a.starts_with(&root) {
+                return bad(format!(
+                    "batch job {i} writes {}, outside the manifest's directory {}; set allow_outside = true in the manifest to allow it",
+                    a.display(),
+                    root.display()
+                ));
+            }
+            for (j, b) in outs.iter().enumerate().skip(i + 1) {
+                if a.starts_with(b) || b.starts_with(a) {
+                    return bad(format!(
+                        "batch jobs {i} and {j} write {} and {}: one output directory each, neither inside the other",
+                        a.display(),
+                        b.display()
+                    ));
+                }
+            }
+        }
+        for (i, job) in self.job.iter().enumerate() {
+            for input in crate::input::input_files(&base.join(&job.input)) {
+                let input = normal(&input);
+                if let Some(k) = outs.iter().position(|o| input.starts_with(o)) {
+                    return bad(format!(
+                        "batch job {i} reads {}, inside job {k}'s output {}",
+                        input.display(),
+                        outs[k].display()
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 fn apply(o: &mut Options, j: &JobOptions) -> Result<()> {

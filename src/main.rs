@@ -665,6 +665,8 @@ fn batch(
     };
     let jobs = batch::shard_jobs(m.job.len(), shard.unwrap_or((0, 1)));
     let base = path.parent().unwrap_or(Path::new("."));
+    m.check(base)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     let tty = std::io::stderr().is_terminal();
     let mut reports = Vec::new();
     for &k in &jobs {

@@ -394,3 +394,51 @@ fn merge_checks_every_job_once_and_every_files_hash() {
     assert_eq!(code, 1);
     assert!(err.contains("sh9.rs") && err.contains("BLAKE3"), "{err}");
 }
+
+#[test]
+fn overlapping_outputs_inputs_inside_outputs_and_outside_outputs_are_refused_before_any_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let studio = fixture("studio.exr");
+    let job = |input: &str, out: &str| format!("[[job]]\ninput = \"{input}\"\nout = \"{out}\"\n");
+    let s = studio.to_str().unwrap();
+    let cases = [
+        (job(s, "out/a") + &job(s, "out/a"), "jobs 0 and 1"),
+        (job(s, "out/a") + &job(s, "out/./b/../a"), "jobs 0 and 1"),
+        (job(s, "out") + &job(s, "out/b"), "jobs 0 and 1"),
+        (
+            job(s, "out/a") + &job("out/a/skybox.ktx2", "out/b"),
+            "inside job 0's output",
+        ),
+        (job(s, "../elsewhere"), "allow_outside"),
+    ];
+    for (text, why) in cases {
+        let p = dir.path().join("pipeline.toml");
+        std::fs::write(
+            &p,
+            format!("[defaults]\nsize = 8\nproducts = \"sh9\"\n{text}"),
+        )
+        .unwrap();
+        let (code, _, err) = batch(&[p.to_str().unwrap()]);
+        assert_eq!(code, 1, "{text}: {err}");
+        assert!(
+            err.contains(why) && err.trim().lines().count() == 1,
+            "{text}: {err}"
+        );
+        assert!(!dir.path().join("out").exists(), "{text}: a job ran");
+    }
+    // The opt-in: the same outside output, allowed.
+    let inner = dir.path().join("inner");
+    std::fs::create_dir(&inner).unwrap();
+    let p2 = inner.join("pipeline.toml");
+    std::fs::write(
+        &p2,
+        format!(
+            "allow_outside = true\n[defaults]\nsize = 8\nproducts = \"sh9\"\n{}",
+            job(s, "../elsewhere")
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = batch(&[p2.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.path().join("elsewhere/bake.json").exists());
+}
