@@ -28,6 +28,8 @@ pub mod cube;
 pub mod encode;
 pub mod equirect;
 pub mod error;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod gather;
 pub mod info;
 pub mod input;

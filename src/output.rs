@@ -318,7 +318,7 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
     write(input_path, &loaded, &baked, out_dir, opts, key)
 }
 
-fn cached_outputs(files: Vec<PathBuf>, m: &serde_json::Value) -> Outputs {
+pub(crate) fn cached_outputs(files: Vec<PathBuf>, m: &serde_json::Value) -> Outputs {
     let p = &m["products"];
     let sh9 = sh9_irradiance(m).map(|c| c.map(|row| row.map(|v| v as f32)));
     let specular_levels = p["specular"]["levels"]

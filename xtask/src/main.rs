@@ -10,6 +10,7 @@ mod bench;
 mod browser;
 mod engines;
 mod formats;
+mod fuzz;
 mod golden;
 mod oiio;
 mod peers;
@@ -34,12 +35,13 @@ fn main() {
         Some("golden") => golden::run(&args[1..]),
         Some("engines") => engines::run(&args[1..]),
         Some("formats") => formats::run(&args[1..]),
+        Some("fuzz") => fuzz::run(&args[1..]),
         Some("peers") => peers::run(&args[1..]),
         Some("slurm") => slurm::run(&args[1..]),
         Some("browser") => browser::run(&args[1..]),
         Some("sheets") => sheets::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden>"
+            "usage: cargo xtask <test | bench [--runs N] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };
