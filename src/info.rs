@@ -17,7 +17,7 @@ pub fn describe(path: &Path) -> Result<String> {
     };
     let mut s = String::new();
     if bytes.starts_with(&[0xAB, b'K', b'T', b'X', b' ', b'2', b'0']) {
-        let r = ktx2::Reader::new(&bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
+        let r = crate::encode::ktx2::reader(&bytes).map_err(bad)?;
         crate::encode::ktx2::check(&bytes).map_err(bad)?;
         let h = r.header();
         let _ = writeln!(s, "{}: KTX2", path.display());

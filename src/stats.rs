@@ -184,7 +184,7 @@ fn ktx2_stats(path: &Path, bytes: &[u8], split: Split) -> Result<Vec<ImageStats>
         path: path.to_path_buf(),
         reason: r,
     };
-    let r = ktx2::Reader::new(bytes).map_err(|e| bad(format!("bad KTX2: {e:?}")))?;
+    let r = crate::encode::ktx2::reader(bytes).map_err(bad)?;
     let h = r.header();
     let faces = h.face_count.max(1) as usize;
     // Every format this crate writes, inflated when supercompressed; the RGB-only packed and

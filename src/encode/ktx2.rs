@@ -345,6 +345,46 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<(Precision, usize, Vec<Vec<f3
     decode_levels(bytes, usize::MAX)
 }
 
+/// Opens a KTX2 file with the `ktx2` crate, after checking what that reader (0.5) would
+/// panic on: a data format descriptor outside the file, or a basic block whose texel block
+/// dimension byte is 255 (it adds 1 to it unchecked).
+pub fn reader(bytes: &[u8]) -> std::result::Result<ktx2::Reader<&[u8]>, String> {
+    let word = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(
+            bytes.get(at..at.checked_add(4)?)?.try_into().ok()?,
+        ))
+    };
+    if bytes.len() >= 80 {
+        let (offset, length) = (
+            word(48).unwrap_or(0) as usize,
+            word(52).unwrap_or(0) as usize,
+        );
+        if length > 0 {
+            let end = offset
+                .checked_add(length)
+                .filter(|&e| e <= bytes.len() && length >= 4)
+                .ok_or("bad KTX2: its data format descriptor lies outside the file")?;
+            let mut at = offset + 4;
+            while at + 8 <= end {
+                let (head, size) = (word(at).unwrap_or(0), word(at + 4).unwrap_or(0) >> 16);
+                if head == 0 && at + 16 <= end && bytes[at + 12..at + 16].contains(&255) {
+                    return Err(
+                        "bad KTX2: a texel block dimension of 256 in its data format descriptor"
+                            .into(),
+                    );
+                }
+                if size < 8 {
+                    break;
+                }
+                at += size as usize;
+            }
+        }
+    }
+    std::panic::catch_unwind(|| ktx2::Reader::new(bytes))
+        .map_err(|_| "bad KTX2: the reader failed on its header".to_string())?
+        .map_err(|e| format!("bad KTX2: {e:?}"))
+}
+
 /// A level's `(width, height, faces x layers)` and its byte size.
 type LevelSize = ((usize, usize, usize), u64);
 
@@ -389,7 +429,7 @@ fn level_sizes(
 /// Checks that every level of a KTX2 file in a format iblbake reads holds the bytes its
 /// header promises (other formats pass unchecked).
 pub fn check(bytes: &[u8]) -> std::result::Result<(), String> {
-    let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
+    let r = reader(bytes)?;
     match r.header().format.and_then(precision_of) {
         Some((precision, channels)) => level_sizes(&r, precision, channels).map(|_| ()),
         None => Ok(()),
@@ -401,7 +441,7 @@ pub fn decode_levels(
     bytes: &[u8],
     max_levels: usize,
 ) -> std::result::Result<(Precision, usize, Vec<Vec<f32>>), String> {
-    let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
+    let r = reader(bytes)?;
     let h = r.header();
     let (precision, channels) = h
         .format

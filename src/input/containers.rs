@@ -21,7 +21,7 @@ pub fn cube_of(n: usize, channels: usize, floats: &[f32]) -> Result<Cube, String
 
 /// The `max_levels` finest levels of a KTX2 cube (any format iblbake writes, zstd too).
 pub fn ktx2_cube_levels(bytes: &[u8], max_levels: usize) -> Result<Vec<Cube>, String> {
-    let r = ktx2::Reader::new(bytes).map_err(|e| format!("bad KTX2: {e:?}"))?;
+    let r = encode::ktx2::reader(bytes)?;
     let h = r.header();
     if h.face_count != 6 || h.pixel_width != h.pixel_height.max(1) || h.layer_count > 1 {
         return Err(format!(
@@ -49,10 +49,7 @@ pub fn ktx2_cube_levels(bytes: &[u8], max_levels: usize) -> Result<Vec<Cube>, St
 pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
     let cube = ktx2_cube_levels(bytes, 1)?.remove(0);
     let n = cube.size;
-    let format = ktx2::Reader::new(bytes)
-        .map_err(|e| format!("bad KTX2: {e:?}"))?
-        .header()
-        .format;
+    let format = encode::ktx2::reader(bytes)?.header().format;
     Ok((
         cube,
         format!(

@@ -150,7 +150,7 @@ impl Products {
                     path: path.clone(),
                     source,
                 })?;
-                let r = ktx2::Reader::new(&bytes[..]).map_err(|e| bad(&path, format!("{e:?}")))?;
+                let r = crate::encode::ktx2::reader(&bytes[..]).map_err(|e| bad(&path, e))?;
                 let (w, h) = (
                     r.header().pixel_width as usize,
                     r.header().pixel_height as usize,
