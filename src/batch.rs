@@ -87,25 +87,10 @@ pub struct Manifest {
 
 /// `path` made absolute and rid of `.` and `..` as written (and of symlinks where it exists).
 fn normal(path: &Path) -> PathBuf {
-    let path = if path.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        path
-    };
     if let Ok(real) = path.canonicalize() {
         return real;
     }
-    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    let mut out = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            std::path::Component::CurDir => {}
-            std::path::Component::ParentDir => {
-                out.pop();
-            }
-            c => out.push(c),
-        }
-    }
+    let out = crate::paths::lexical_absolute(path).unwrap_or_else(|_| path.to_path_buf());
     // A missing tail under an existing, linked head: resolve the head.
     let mut head = out.clone();
     let mut tail = Vec::new();

@@ -28,20 +28,8 @@ pub fn lookup(out_dir: &Path, key: &str) -> Option<(Vec<PathBuf>, serde_json::Va
 /// Checks that `dir` holds one complete bake: a bake.json whose every listed file is present
 /// with the BLAKE3 it records. Its files (bake.json last) and manifest, or what is wrong.
 pub fn verify(dir: &Path) -> Result<(Vec<PathBuf>, serde_json::Value), String> {
-    use std::io::Read;
     let manifest_path = dir.join("bake.json");
-    let mut bytes = Vec::new();
-    std::fs::File::open(&manifest_path)
-        .and_then(|f| {
-            f.take(crate::manifest::MAX_MANIFEST_BYTES + 1)
-                .read_to_end(&mut bytes)
-        })
-        .map_err(|e| format!("{}: {e}", manifest_path.display()))?;
-    if bytes.len() as u64 > crate::manifest::MAX_MANIFEST_BYTES {
-        return Err(format!("{}: too large", manifest_path.display()));
-    }
-    let m: serde_json::Value =
-        serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", manifest_path.display()))?;
+    let m = crate::manifest::read(dir)?;
     let mut files = Vec::new();
     for (name, hash) in crate::manifest::listed_files(&m) {
         let path = dir.join(&name);

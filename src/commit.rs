@@ -48,19 +48,9 @@ fn resolve_target(out_dir: &Path) -> Result<PathBuf> {
             out_dir,
             std::io::Error::other("exists and is not a directory"),
         )),
+        // Missing: `.` and `..` resolved as written, so its parent is where it will live.
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            // Normalise `.` and `..` so that the parent is the directory the target lives in.
-            let mut parts = PathBuf::new();
-            for c in abs.components() {
-                match c {
-                    std::path::Component::CurDir => {}
-                    std::path::Component::ParentDir => {
-                        parts.pop();
-                    }
-                    c => parts.push(c),
-                }
-            }
-            Ok(parts)
+            crate::paths::lexical_absolute(out_dir).map_err(|e| write_err(out_dir, e))
         }
         Err(e) => Err(write_err(out_dir, e)),
     }
@@ -135,27 +125,11 @@ fn leftover_prefix(target: &Path) -> String {
 /// when there is none or it does not parse.
 fn listed_names(dir: &Path) -> BTreeSet<String> {
     let mut names = BTreeSet::new();
-    let Ok(bytes) = read_bounded(&dir.join("bake.json"), manifest::MAX_MANIFEST_BYTES) else {
-        return names;
-    };
-    let Ok(m) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
-        return names;
-    };
-    names.extend(manifest::listed_files(&m).into_iter().map(|(path, _)| path));
-    names.insert("bake.json".into());
-    names
-}
-
-/// Reads a file of at most `limit` bytes.
-fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
-    use std::io::Read;
-    let f = File::open(path)?;
-    let mut bytes = Vec::new();
-    f.take(limit + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > limit {
-        return Err(std::io::Error::other("too large"));
+    if let Ok(m) = manifest::read(dir) {
+        names.extend(manifest::listed_files(&m).into_iter().map(|(path, _)| path));
+        names.insert("bake.json".into());
     }
-    Ok(bytes)
+    names
 }
 
 /// Moves every entry of `from` that `to` lacks into `to`, except `skip`'s names and the
@@ -489,42 +463,22 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
         return Err(write_err(path, std::io::Error::other("is a directory")));
     }
     std::fs::create_dir_all(parent).map_err(|e| write_err(path, e))?;
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{}.iblbake-", name.to_string_lossy()))
-        .suffix(".tmp")
+    let prefix = format!(".{}.iblbake-", name.to_string_lossy());
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".tmp");
+    #[cfg(unix)]
+    {
+        // An output is made as `File::create` makes one (tempfile's default is 0600).
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder
         .tempfile_in(parent)
         .map_err(|e| write_err(path, e))?;
     tmp.write_all(bytes).map_err(|e| write_err(path, e))?;
     tmp.as_file().sync_all().map_err(|e| write_err(path, e))?;
-    #[cfg(unix)]
-    {
-        // tempfile makes 0600; an output is made as `File::create` would make it.
-        use std::os::unix::fs::PermissionsExt;
-        let mode = match std::fs::metadata(path) {
-            Ok(m) => m.permissions().mode(),
-            Err(_) => 0o666 & !umask(),
-        };
-        let _ = tmp
-            .as_file()
-            .set_permissions(std::fs::Permissions::from_mode(mode));
-    }
     crate::interrupt::check()?;
     tmp.persist(path).map_err(|e| write_err(path, e.error))?;
     sync_dir(parent);
     Ok(())
-}
-
-/// The process's umask, read from a directory made through it.
-#[cfg(unix)]
-fn umask() -> u32 {
-    use std::os::unix::fs::PermissionsExt;
-    static MASK: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-    *MASK.get_or_init(|| {
-        tempfile::Builder::new()
-            .permissions(std::fs::Permissions::from_mode(0o777))
-            .tempdir()
-            .ok()
-            .and_then(|d| std::fs::metadata(d.path()).ok())
-            .map_or(0o022, |m| !m.permissions().mode() & 0o777)
-    })
 }

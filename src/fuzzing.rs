@@ -18,7 +18,7 @@ pub fn input(bytes: &[u8]) {
     let _ = crate::input::from_bytes(
         Path::new("fuzz-input"),
         bytes.to_vec(),
-        crate::NonFinitePolicy::Replace,
+        crate::input::NonFinitePolicy::Replace,
     );
 }
 
@@ -52,8 +52,9 @@ pub fn dds(bytes: &[u8]) {
 pub fn gltf(bytes: &[u8]) {
     budget();
     if let Ok(scene) = crate::scene::from_bytes(Path::new("/nonexistent/fuzz.gltf"), bytes) {
-        let opts = crate::Options::default();
-        let _ = crate::plan::plan(&scene, crate::plan::Settings::of(&opts, false));
+        let opts = crate::bake::Options::default();
+        let settings = crate::scene::plan::Settings::of(&opts, false);
+        let _ = crate::scene::plan::plan(&scene, settings);
     }
 }
 

@@ -1,6 +1,6 @@
 //! Stopping a bake between steps: a process-wide request that the pipeline checks after each
 //! step (load, each product, each level of a reference chain, staging, before the commit). A
-//! stopped bake returns [`Error::Interrupted`](crate::Error::Interrupted), removes what it
+//! stopped bake returns [`Error::Interrupted`](crate::error::Error::Interrupted), removes what it
 //! staged, and leaves the output directory as it was.
 
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -29,9 +29,9 @@ pub fn signal() -> Option<i32> {
 }
 
 /// `Err(Interrupted)` once a stop was requested.
-pub(crate) fn check() -> crate::Result<()> {
+pub(crate) fn check() -> crate::error::Result<()> {
     if requested() {
-        Err(crate::Error::Interrupted)
+        Err(crate::error::Error::Interrupted)
     } else {
         Ok(())
     }

@@ -38,6 +38,7 @@ pub mod limits;
 pub mod manifest;
 pub mod metrics;
 pub mod output;
+pub(crate) mod paths;
 #[cfg(feature = "preview")]
 pub mod preview;
 pub mod products;
@@ -54,7 +55,6 @@ pub mod stats;
 pub mod sun;
 
 pub use bake::{Baked, Options};
-pub use commit::write_file;
 pub use encode::Precision;
 pub use error::{Error, Result};
 pub use input::{Environment, NonFinitePolicy};

@@ -586,7 +586,7 @@ fn write_preview(dir: &Path, out: &Path) -> Result<(usize, usize), String> {
 
 /// Writes `bytes` to `out` atomically (an exclusive temporary beside it, then renamed).
 fn write_file(out: &Path, bytes: &[u8]) -> Result<(), String> {
-    iblbake::write_file(out, bytes).map_err(|e| e.to_string())
+    output::write_file(out, bytes).map_err(|e| e.to_string())
 }
 
 /// Reads `path` and plans its bake.

@@ -332,6 +332,20 @@ pub struct ProductsInfo {
 /// The largest bake.json iblbake reads back (its own are a few tens of KB).
 pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
 
+/// The bake.json in `dir`, parsed, if it is at most [`MAX_MANIFEST_BYTES`]; else why not.
+pub fn read(dir: &std::path::Path) -> Result<serde_json::Value, String> {
+    use std::io::Read;
+    let path = dir.join("bake.json");
+    let mut bytes = Vec::new();
+    std::fs::File::open(&path)
+        .and_then(|f| f.take(MAX_MANIFEST_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if bytes.len() as u64 > MAX_MANIFEST_BYTES {
+        return Err(format!("{}: too large", path.display()));
+    }
+    serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Every file a parsed bake.json lists (products, the sun's code, the profile's extras) as
 /// `(path relative to its directory, BLAKE3 hex)`; bake.json itself is not among them. Paths
 /// that are not one plain file name are left out.

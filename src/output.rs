@@ -4,6 +4,7 @@
 
 use crate::bake::{self, Baked, Options};
 use crate::brdf::Lobe;
+pub use crate::commit::write_file;
 use crate::commit::StagedDir as Staging;
 use crate::cube::Cube;
 use crate::encode::{self, ImageData, Precision};

@@ -83,48 +83,72 @@ fn every_reader_refuses(dir: &Path, file: &Path, needles: &[&str]) {
     assert!(!out.exists(), "a refused bake wrote {}", out.display());
 }
 
+/// A 16-px skybox baked with `extra`, changed by `forge`, written as `name`: every reader
+/// must refuse it with `needles` (the file's name among them).
+fn forged_ktx2_is_refused(
+    extra: &[&str],
+    name: &str,
+    forge: impl Fn(&mut Vec<u8>),
+    needles: &[&str],
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = skybox_ktx2(dir.path(), extra);
+    forge(&mut b);
+    let f = dir.path().join(name);
+    std::fs::write(&f, &b).unwrap();
+    let mut needles = needles.to_vec();
+    needles.push(name);
+    every_reader_refuses(dir.path(), &f, &needles);
+}
+
 #[test]
 fn a_zstd_level_declaring_a_terabyte_is_refused_before_allocating() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut b = skybox_ktx2(dir.path(), &["--zstd", "3"]);
-    put_u64(&mut b, LEVEL0 + 16, 1 << 40);
-    let f = dir.path().join("tb.ktx2");
-    std::fs::write(&f, &b).unwrap();
-    every_reader_refuses(dir.path(), &f, &["tb.ktx2", "1099511627776"]);
+    forged_ktx2_is_refused(
+        &["--zstd", "3"],
+        "tb.ktx2",
+        |b| put_u64(b, LEVEL0 + 16, 1 << 40),
+        &["1099511627776"],
+    );
 }
 
 #[test]
 fn a_bc6h_level_shorter_than_its_blocks_is_refused_not_filled() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut b = skybox_ktx2(dir.path(), &["--precision", "bc6h"]);
-    let len = u64_at(&b, LEVEL0 + 8);
-    put_u64(&mut b, LEVEL0 + 8, len - 16);
-    let f = dir.path().join("short.ktx2");
-    std::fs::write(&f, &b).unwrap();
-    every_reader_refuses(dir.path(), &f, &["short.ktx2", "takes"]);
+    forged_ktx2_is_refused(
+        &["--precision", "bc6h"],
+        "short.ktx2",
+        |b| {
+            let len = u64_at(b, LEVEL0 + 8);
+            put_u64(b, LEVEL0 + 8, len - 16);
+        },
+        &["takes"],
+    );
 }
 
 #[test]
 fn a_ktx2_whose_width_is_smaller_than_its_data_is_refused_not_mis_sliced() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut b = skybox_ktx2(dir.path(), &[]);
     // 16 px declared as 8 (pixelWidth at 20, pixelHeight at 24): level 0 holds 4x the data.
-    put_u32(&mut b, 20, 8);
-    put_u32(&mut b, 24, 8);
-    let f = dir.path().join("narrow.ktx2");
-    std::fs::write(&f, &b).unwrap();
-    every_reader_refuses(dir.path(), &f, &["narrow.ktx2"]);
+    forged_ktx2_is_refused(
+        &[],
+        "narrow.ktx2",
+        |b| {
+            put_u32(b, 20, 8);
+            put_u32(b, 24, 8);
+        },
+        &[],
+    );
 }
 
 #[test]
 fn a_ktx2_claiming_huge_faces_is_refused_before_allocating() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut b = skybox_ktx2(dir.path(), &[]);
-    put_u32(&mut b, 20, 1 << 30);
-    put_u32(&mut b, 24, 1 << 30);
-    let f = dir.path().join("huge.ktx2");
-    std::fs::write(&f, &b).unwrap();
-    every_reader_refuses(dir.path(), &f, &["huge.ktx2"]);
+    forged_ktx2_is_refused(
+        &[],
+        "huge.ktx2",
+        |b| {
+            put_u32(b, 20, 1 << 30);
+            put_u32(b, 24, 1 << 30);
+        },
+        &[],
+    );
 }
 
 /// An 8-bit sRGB image as PNG or JPEG bytes.
