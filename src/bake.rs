@@ -504,6 +504,8 @@ pub struct Baked {
     pub sun_not_found: Option<String>,
     /// The yaw the environment was turned by, in degrees.
     pub rotate_deg: f64,
+    /// Whether the skybox was resampled from the input's own cube (else from the lat-long).
+    pub skybox_from_cube: bool,
     /// Time per step.
     pub timings: Timings,
 }
@@ -714,22 +716,44 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
 /// sun handling ([`prepare`]).
 pub fn bake(env: &Environment, opts: &Options) -> Result<Baked> {
     opts.validate()?;
-    with_threads(opts.threads, || bake_in_pool(env, opts, None))
+    with_threads(opts.threads, || bake_in_pool(env, None, opts, None))
+}
+
+/// [`bake`] of a loaded input: a cube input's skybox is resampled from its own texels (see
+/// [`Baked::skybox_from_cube`]), where [`bake`] has only the lat-long.
+pub fn bake_loaded(loaded: &crate::input::Loaded, opts: &Options) -> Result<Baked> {
+    opts.validate()?;
+    with_threads(opts.threads, || {
+        bake_in_pool(&loaded.env, loaded.cube.as_ref(), opts, None)
+    })
 }
 
 /// [`bake`] on the current pool, with the BRDF LUT already made where `lut` holds it (from
 /// [`lut_product`], which needs no environment and so can run while the input is read).
+/// `cube` is the input's own cube when it was one (`env` its lat-long): the skybox is then
+/// resampled from its texels, unless the bake turns the environment or removes its sun.
 pub(crate) fn bake_in_pool(
     env: &Environment,
+    cube: Option<&Cube>,
     opts: &Options,
     lut: Option<MadeLut>,
 ) -> Result<Baked> {
     let t = Instant::now();
     crate::interrupt::check()?;
     let prepared = prepare(env, opts)?;
+    let untouched = prepared.rotate_deg == 0.0 && !prepared.sun.as_ref().is_some_and(|s| s.removed);
+    let cube = match cube.filter(|_| untouched) {
+        Some(c) => Some(exposed_cube(c, opts)?),
+        None => None,
+    };
     let prepare_ms = ms(t);
     crate::interrupt::check()?;
-    let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), opts, lut)?;
+    let mut baked = bake_inner(
+        prepared.env.as_ref().unwrap_or(env),
+        cube.as_ref(),
+        opts,
+        lut,
+    )?;
     crate::interrupt::check()?;
     baked.timings.prepare_ms = prepare_ms;
     baked.timings.bake_ms = ms(t);
@@ -739,8 +763,35 @@ pub(crate) fn bake_in_pool(
     Ok(baked)
 }
 
-fn bake_inner(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<Baked> {
-    let mut baked = bake_fast(env, opts, lut)?;
+/// A cube input scaled by `--exposure`, refused where that lifts a texel past what iblbake
+/// integrates without overflow (as [`prepare`] refuses it for the lat-long).
+fn exposed_cube(c: &Cube, opts: &Options) -> Result<Cube> {
+    if opts.exposure_ev == 0.0 {
+        return Ok(c.clone());
+    }
+    let k = 2f64.powf(opts.exposure_ev) as f32;
+    let limit = crate::limits::MAX_INPUT_VALUE;
+    let data: Vec<_> = c.data.iter().map(|p| p.map(|v| v * k)).collect();
+    if let Some(p) = data
+        .iter()
+        .find(|p| p.iter().any(|&v| v.is_nan() || v > limit))
+    {
+        return Err(Error::Option(format!(
+            "--exposure {} lifts a texel of the input cube to {:e}, above {limit:e}, the most iblbake integrates without overflow",
+            opts.exposure_ev,
+            p.iter().fold(0f32, |a, &b| a.max(b))
+        )));
+    }
+    Ok(Cube { size: c.size, data })
+}
+
+fn bake_inner(
+    env: &Environment,
+    cube: Option<&Cube>,
+    opts: &Options,
+    lut: Option<MadeLut>,
+) -> Result<Baked> {
+    let mut baked = bake_fast(env, cube, opts, lut)?;
     if opts.quality == Quality::Reference {
         crate::interrupt::check()?;
         reference_products(env, opts, &mut baked);
@@ -859,12 +910,17 @@ fn filter_chain(
     (plan, chain, reports)
 }
 
-fn bake_fast(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<Baked> {
+fn bake_fast(
+    env: &Environment,
+    cube: Option<&Cube>,
+    opts: &Options,
+    lut: Option<MadeLut>,
+) -> Result<Baked> {
     let p = opts.products_to_bake();
     // SH9 and the LUT need neither the cube nor each other: they run beside the cube's
     // products, which keeps both cores busy through the serial parts of either.
     let (cubes, ((sh, sh9_ms), (lut_out, lut_ms))) = rayon::join(
-        || cube_products(env, opts, p),
+        || cube_products(env, cube, opts, p),
         || {
             let t = Instant::now();
             let sh = p.contains(Products::SH9).then(|| sh9::project(env));
@@ -905,6 +961,7 @@ fn bake_fast(env: &Environment, opts: &Options, lut: Option<MadeLut>) -> Result<
         sun: None,
         sun_not_found: None,
         rotate_deg: 0.0,
+        skybox_from_cube: cube.is_some(),
         timings,
     })
 }
@@ -926,7 +983,15 @@ struct CubeProducts {
 }
 
 /// The resample and everything that reads it: the filtered chains beside the irradiance.
-fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts {
+/// The skybox chain comes from `cube` when there is one (the input's own texels, exactly
+/// overlapped), else from `env`; the dim chain the filters read always comes from `env`,
+/// whose bright set they add exactly.
+fn cube_products(
+    env: &Environment,
+    cube: Option<&Cube>,
+    opts: &Options,
+    p: Products,
+) -> CubeProducts {
     let mut timings = Timings::default();
     let needs_cube = p.contains(Products::SKYBOX)
         || p.contains(Products::SPECULAR)
@@ -948,7 +1013,12 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
                 s
             }
         });
-        let r = skybox::resample(env, &bright, src_size.max(opts.size));
+        let size = src_size.max(opts.size);
+        let r = skybox::resample(env, &bright, size);
+        let sky = match cube {
+            Some(c) => c.resampled(size),
+            None => r.skybox,
+        };
         // Only the filters read the chain without the bright set.
         let filters = p.contains(Products::SPECULAR)
             || p.contains(Products::SHEEN)
@@ -967,7 +1037,7 @@ fn cube_products(env: &Environment, opts: &Options, p: Products) -> CubeProducts
                 .min()
         };
         let (skybox_chain, dim_chain) = rayon::join(
-            || r.skybox.mip_chain_to(copied.unwrap_or(usize::MAX)),
+            || sky.mip_chain_to(copied.unwrap_or(usize::MAX)),
             || filters.then(|| r.dim.mip_chain()),
         );
         (Some(bright), Some(skybox_chain), dim_chain)

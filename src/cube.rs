@@ -295,6 +295,51 @@ impl Cube {
         Cube { size: m, data }
     }
 
+    /// The cube with faces `size` wide whose every texel is the solid-angle-weighted mean of
+    /// this cube's texels under it, their overlaps exact on the face plane: any size ratio,
+    /// up or down; a constant stays that constant and every texel hands on its energy.
+    pub fn resampled(&self, size: usize) -> Cube {
+        let (n, m) = (self.size, size);
+        if n == m {
+            return self.clone();
+        }
+        // Edge `i` of a face `k` texels wide, in face coordinates.
+        let edge = |i: usize, k: usize| 2.0 * i as f64 / k as f64 - 1.0;
+        // Source texels `lo..hi` that overlap output interval `j`, with each overlap's ends.
+        let spans: Vec<Vec<(usize, f64, f64)>> = (0..m)
+            .map(|j| {
+                let (a, b) = (edge(j, m), edge(j + 1, m));
+                let first = (j * n) / m;
+                let last = ((j + 1) * n).div_ceil(m).min(n);
+                (first..last)
+                    .filter_map(|i| {
+                        let (lo, hi) = (edge(i, n).max(a), edge(i + 1, n).min(b));
+                        (hi > lo).then_some((i, lo, hi))
+                    })
+                    .collect()
+            })
+            .collect();
+        Cube::from_fn(m, |face, col, row| {
+            let mut acc = [0.0f64; 4];
+            for &(r, y0, y1) in &spans[row] {
+                for &(c, x0, x1) in &spans[col] {
+                    let w = between_corners([
+                        area_element(x0, y0),
+                        area_element(x0, y1),
+                        area_element(x1, y0),
+                        area_element(x1, y1),
+                    ]);
+                    let t = self.texel(face, c, r);
+                    for k in 0..3 {
+                        acc[k] += w * t[k] as f64;
+                    }
+                    acc[3] += w;
+                }
+            }
+            [0, 1, 2].map(|k| (acc[k] / acc[3]) as f32)
+        })
+    }
+
     /// This level followed by its box-filtered mips, halving down to 1 texel.
     pub fn mip_chain(self) -> Vec<Cube> {
         self.mip_chain_to(1)
@@ -491,5 +536,70 @@ mod tests {
         }
         // +X face: column grows towards -Z, row grows towards -Y (CONVENTIONS table).
         assert!(face_point(0, 1.0, 0.0).z < 0.0 && face_point(0, 0.0, 1.0).y < 0.0);
+    }
+
+    /// A cube of varied texels (a hash per texel), so a moved or mis-weighted texel shows.
+    fn varied(n: usize) -> Cube {
+        Cube::from_fn(n, |f, c, r| {
+            let h = ((f * 131 + r) * 977 + c) as u32;
+            let h = h.wrapping_mul(2654435761) >> 8;
+            let v = 0.25 + (h % 1000) as f32 / 250.0;
+            [v, 0.5 * v, 2.0 - 0.3 * v]
+        })
+    }
+
+    #[test]
+    fn resampled_keeps_a_constant_exactly_at_any_ratio() {
+        for (n, m) in [
+            (8usize, 8usize),
+            (64, 37),
+            (37, 64),
+            (100, 256),
+            (256, 100),
+            (6, 1),
+        ] {
+            let c = Cube::filled(n, [1.0, 0.25, 3.0]).resampled(m);
+            assert_eq!(c.size, m);
+            for (i, t) in c.data.iter().enumerate() {
+                assert_eq!(*t, [1.0, 0.25, 3.0], "{n} -> {m}, texel {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn resampled_keeps_every_channels_energy() {
+        for (n, m) in [(64usize, 37usize), (37, 64), (48, 16), (16, 48)] {
+            let src = varied(n);
+            let out = src.resampled(m);
+            for k in 0..3 {
+                let (a, b) = (
+                    src.integrate(|t| t[k] as f64),
+                    out.integrate(|t| t[k] as f64),
+                );
+                assert!(
+                    (a - b).abs() <= 1e-6 * a,
+                    "{n} -> {m} channel {k}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn resampled_up_by_a_whole_factor_repeats_each_texel_and_comes_back_down() {
+        let src = varied(12);
+        let up = src.resampled(36);
+        for face in 0..FACES {
+            for row in 0..36 {
+                for col in 0..36 {
+                    assert_eq!(up.texel(face, col, row), src.texel(face, col / 3, row / 3));
+                }
+            }
+        }
+        let back = up.resampled(12);
+        for (a, b) in back.data.iter().zip(&src.data) {
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() <= 1e-6 * b[k], "{a:?} vs {b:?}");
+            }
+        }
     }
 }

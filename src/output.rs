@@ -306,7 +306,7 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
         );
         let loaded = loaded?;
         crate::interrupt::check()?;
-        let baked = bake::bake_in_pool(&loaded.env, opts, Some(lut))?;
+        let baked = bake::bake_in_pool(&loaded.env, loaded.cube.as_ref(), opts, Some(lut))?;
         Ok((loaded, baked))
     })
     .map_err(|e| match e {
@@ -316,6 +316,14 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
         },
         e => e,
     })?;
+    let mut loaded = loaded;
+    if loaded.cube.is_some() {
+        loaded.report.layout += if baked.skybox_from_cube {
+            "; the skybox resampled from the cube's own texels (exact overlaps)"
+        } else {
+            "; the skybox from the lat-long (the bake turned it or removed its sun)"
+        };
+    }
     write(input_path, &loaded, &baked, out_dir, opts, key)
 }
 

@@ -136,6 +136,77 @@ fn write_cross(path: &Path, c: &Cube, vertical: bool, mirror: bool) {
     });
 }
 
+/// `c` written in every cube layout an input can have (two crosses, two strips, a face
+/// directory, a `{face}` pattern, a KTX2 and a DDS cube) under `dir`, named after `maker`.
+fn write_every_layout(dir: &Path, maker: &str, c: &Cube) -> Vec<std::path::PathBuf> {
+    let n = c.size;
+    let p = |name: &str| dir.join(format!("{maker}_{name}"));
+    write_cross(&p("hcross.exr"), c, false, false);
+    write_cross(&p("vcross.exr"), c, true, false);
+    write_exr(&p("strip.exr"), n, 6 * n, |x, y| c.texel(y / n, x, y % n));
+    write_exr(&p("hstrip.exr"), 6 * n, n, |x, y| c.texel(x / n, x % n, y));
+    let faces = p("faces");
+    std::fs::create_dir_all(&faces).unwrap();
+    for (f, name) in ["posx", "negx", "posy", "negy", "posz", "negz"]
+        .iter()
+        .enumerate()
+    {
+        write_exr(&faces.join(format!("{name}.exr")), n, n, |x, y| {
+            c.texel(f, x, y)
+        });
+        write_exr(
+            &p(&format!(
+                "face_{}.exr",
+                ["px", "nx", "py", "ny", "pz", "nz"][f]
+            )),
+            n,
+            n,
+            |x, y| c.texel(f, x, y),
+        );
+    }
+    let (ktx, _) = iblbake::encode::ktx2::encode_cube_chain(
+        std::slice::from_ref(c),
+        iblbake::Precision::Float32,
+        None,
+    )
+    .unwrap();
+    std::fs::write(p("cube.ktx2"), ktx).unwrap();
+    // A DX10-header float cube, as texconv writes one.
+    let mut dds = ddsfile::Dds::new_dxgi(ddsfile::NewDxgiParams {
+        height: n as u32,
+        width: n as u32,
+        depth: None,
+        format: ddsfile::DxgiFormat::R32G32B32A32_Float,
+        mipmap_levels: Some(1),
+        array_layers: Some(1),
+        caps2: Some(ddsfile::Caps2::CUBEMAP | ddsfile::Caps2::CUBEMAP_ALLFACES),
+        is_cubemap: true,
+        resource_dimension: ddsfile::D3D10ResourceDimension::Texture2D,
+        alpha_mode: ddsfile::AlphaMode::Unknown,
+    })
+    .unwrap();
+    dds.data = c
+        .data
+        .iter()
+        .flat_map(|t| [t[0], t[1], t[2], 1.0])
+        .flat_map(f32::to_le_bytes)
+        .collect();
+    let mut bytes = Vec::new();
+    dds.write(&mut bytes).unwrap();
+    std::fs::write(p("cube.dds"), bytes).unwrap();
+    let pattern = dir.join(format!("{maker}_face_{{face}}.exr"));
+    vec![
+        p("hcross.exr"),
+        p("vcross.exr"),
+        p("strip.exr"),
+        p("hstrip.exr"),
+        faces,
+        pattern,
+        p("cube.ktx2"),
+        p("cube.dds"),
+    ]
+}
+
 #[test]
 fn every_cube_layout_bakes_like_the_lat_long_it_was_made_from() {
     let env = common::load_fixture("interior.exr");
@@ -146,72 +217,7 @@ fn every_cube_layout_bakes_like_the_lat_long_it_was_made_from() {
         ("own", own_cube(&env)),
         ("reference", reference_cube(&env, 256)),
     ] {
-        let n = c.size;
-        let p = |name: &str| dir.path().join(format!("{maker}_{name}"));
-        write_cross(&p("hcross.exr"), &c, false, false);
-        write_cross(&p("vcross.exr"), &c, true, false);
-        write_exr(&p("strip.exr"), n, 6 * n, |x, y| c.texel(y / n, x, y % n));
-        write_exr(&p("hstrip.exr"), 6 * n, n, |x, y| c.texel(x / n, x % n, y));
-        let faces = p("faces");
-        std::fs::create_dir_all(&faces).unwrap();
-        for (f, name) in ["posx", "negx", "posy", "negy", "posz", "negz"]
-            .iter()
-            .enumerate()
-        {
-            write_exr(&faces.join(format!("{name}.exr")), n, n, |x, y| {
-                c.texel(f, x, y)
-            });
-            write_exr(
-                &p(&format!(
-                    "face_{}.exr",
-                    ["px", "nx", "py", "ny", "pz", "nz"][f]
-                )),
-                n,
-                n,
-                |x, y| c.texel(f, x, y),
-            );
-        }
-        let (ktx, _) = iblbake::encode::ktx2::encode_cube_chain(
-            std::slice::from_ref(&c),
-            iblbake::Precision::Float32,
-            None,
-        )
-        .unwrap();
-        std::fs::write(p("cube.ktx2"), ktx).unwrap();
-        // A DX10-header float cube, as texconv writes one.
-        let mut dds = ddsfile::Dds::new_dxgi(ddsfile::NewDxgiParams {
-            height: n as u32,
-            width: n as u32,
-            depth: None,
-            format: ddsfile::DxgiFormat::R32G32B32A32_Float,
-            mipmap_levels: Some(1),
-            array_layers: Some(1),
-            caps2: Some(ddsfile::Caps2::CUBEMAP | ddsfile::Caps2::CUBEMAP_ALLFACES),
-            is_cubemap: true,
-            resource_dimension: ddsfile::D3D10ResourceDimension::Texture2D,
-            alpha_mode: ddsfile::AlphaMode::Unknown,
-        })
-        .unwrap();
-        dds.data = c
-            .data
-            .iter()
-            .flat_map(|t| [t[0], t[1], t[2], 1.0])
-            .flat_map(f32::to_le_bytes)
-            .collect();
-        let mut bytes = Vec::new();
-        dds.write(&mut bytes).unwrap();
-        std::fs::write(p("cube.dds"), bytes).unwrap();
-        let pattern = dir.path().join(format!("{maker}_face_{{face}}.exr"));
-        for input in [
-            p("hcross.exr"),
-            p("vcross.exr"),
-            p("strip.exr"),
-            p("hstrip.exr"),
-            faces.clone(),
-            pattern,
-            p("cube.ktx2"),
-            p("cube.dds"),
-        ] {
+        for input in write_every_layout(dir.path(), maker, &c) {
             let e = bake_error(&input, &want);
             println!("{maker} {}: {:.3} %", input.display(), 100.0 * e);
             errors.push((input.display().to_string(), e));
@@ -416,4 +422,103 @@ fn every_exr_output_layout_reads_back_as_an_input_that_bakes_the_same() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("--layout"), "{e}");
+}
+
+/// The skybox a bake of `input` writes (level 0 of skybox.ktx2, read back as a cube input).
+fn baked_skybox(input: &Path, out: &Path, size: usize) -> (Cube, String) {
+    let o = Options {
+        products: Products::SKYBOX,
+        size,
+        ..Options::default()
+    };
+    iblbake::output::run(input, out, &o, true)
+        .unwrap_or_else(|e| panic!("{}: {e}", input.display()));
+    let sky = iblbake::input::load(&out.join("skybox.ktx2"), iblbake::NonFinitePolicy::Refuse)
+        .unwrap()
+        .cube
+        .expect("skybox.ktx2 is a cube");
+    let manifest = std::fs::read_to_string(out.join("bake.json")).unwrap();
+    (sky, manifest)
+}
+
+/// A half float's rounding of `v`: half its spacing at `v` (10 mantissa bits).
+fn half_step(v: f32) -> f32 {
+    v.abs() * 2f32.powi(-11)
+}
+
+#[test]
+fn a_constant_cube_in_every_layout_bakes_to_that_constant_skybox() {
+    // Not exactly halves, so the check sees the output's own rounding and nothing more.
+    let value = [0.7f32, 1.3, 2.9];
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = write_every_layout(dir.path(), "constant", &Cube::filled(48, value));
+    // The same size, a finer skybox (4:3) and a coarser one (2:3): no whole ratio.
+    for size in [48, 64, 32] {
+        for input in &inputs {
+            let (sky, manifest) = baked_skybox(input, &dir.path().join("out"), size);
+            assert_eq!(sky.size, size);
+            assert!(
+                manifest.contains("cube's own texels"),
+                "{}",
+                input.display()
+            );
+            for (i, t) in sky.data.iter().enumerate() {
+                for k in 0..3 {
+                    assert!(
+                        (t[k] - value[k]).abs() <= half_step(value[k]),
+                        "{} at {size} px: texel {i} channel {k} is {} for {}",
+                        input.display(),
+                        t[k],
+                        value[k]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn rebaking_a_bakes_own_skybox_reproduces_it_texel_for_texel() {
+    // The bound: a skybox as large as the input cube is the identity resample, and its texels
+    // are already halves, so the re-bake must give them back bit for bit (the lat-long detour
+    // this replaced was off by a median 3.8 % per texel on sunrise at 64 px).
+    let dir = tempfile::tempdir().unwrap();
+    for fixture in ["sunrise.exr", "interior.exr"] {
+        let input = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fixtures")
+            .join(fixture);
+        let first = dir.path().join("first");
+        let (want, _) = baked_skybox(&input, &first, 64);
+        let (got, manifest) =
+            baked_skybox(&first.join("skybox.ktx2"), &dir.path().join("again"), 64);
+        assert!(manifest.contains("cube's own texels"), "{manifest}");
+        let moved = want
+            .data
+            .iter()
+            .zip(&got.data)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(
+            moved,
+            0,
+            "{fixture}: {moved} of {} texels changed",
+            want.data.len()
+        );
+    }
+}
+
+#[test]
+fn a_turned_cube_input_says_its_skybox_came_from_the_lat_long() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = write_every_layout(dir.path(), "turned", &Cube::filled(16, [1.0; 3]));
+    let o = Options {
+        products: Products::SKYBOX,
+        size: 16,
+        rotate_deg: 30.0,
+        ..Options::default()
+    };
+    let out = dir.path().join("out");
+    iblbake::output::run(&inputs[0], &out, &o, true).unwrap();
+    let manifest = std::fs::read_to_string(out.join("bake.json")).unwrap();
+    assert!(manifest.contains("skybox from the lat-long"), "{manifest}");
 }

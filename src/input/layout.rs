@@ -6,7 +6,8 @@
 //! vertical cross (3:4) holds `+Y` above `-X +Z +X` above `-Y` above `-Z`, the last turned by
 //! 180 degrees. A strip is our own EXR layout, `N x 6N` with the faces top to bottom in face
 //! order, or `6N x N` with them left to right. A cube input becomes the lat-long environment
-//! the pipeline reads by an area-weighted resample ([`cube_to_latlong`]).
+//! the filters read by an area-weighted resample ([`cube_to_latlong`]); its skybox comes from
+//! the cube itself (`Cube::resampled`).
 
 use super::Environment;
 use crate::bright::luminance;

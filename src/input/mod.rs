@@ -71,6 +71,9 @@ pub struct Loaded {
     pub report: InputReport,
     /// BLAKE3 of the file's bytes, hex (the bytes themselves are dropped once decoded).
     pub blake3: String,
+    /// The cube itself, when the input was one (a cross, strip, six faces, a KTX2 or DDS
+    /// cube): the skybox is resampled from its texels, not from the lat-long.
+    pub cube: Option<crate::cube::Cube>,
 }
 
 impl Environment {
@@ -283,7 +286,7 @@ pub fn load_hashed(
     layout: InputLayout,
     blake3: String,
 ) -> Result<Loaded> {
-    let (mut env, what, ldr) = if faces::is_faces(path) {
+    let (mut env, what, ldr, cube) = if faces::is_faces(path) {
         if layout != InputLayout::Auto {
             return Err(decode_err(
                 path,
@@ -302,6 +305,7 @@ pub fn load_hashed(
         lay_out(path, decoded, layout)?
     };
     let mut report = env.validate(path, policy)?;
+    let cube = cube.map(|c| clean_cube(path, c)).transpose()?;
     if what != "lat-long" {
         // The lat-long was made from a cube: its shape is right by construction.
         report.warning = None;
@@ -325,7 +329,34 @@ pub fn load_hashed(
         env,
         report,
         blake3,
+        cube,
     })
+}
+
+/// A cube input after its lat-long passed the bad-texel policy: the texels that reached it
+/// replaced as validation does (non-finite and negative values by 0), and a value above
+/// [`crate::limits::MAX_INPUT_VALUE`] refused.
+fn clean_cube(path: &Path, mut c: crate::cube::Cube) -> Result<crate::cube::Cube> {
+    let limit = crate::limits::MAX_INPUT_VALUE;
+    for (i, p) in c.data.iter_mut().enumerate() {
+        for v in p.iter_mut() {
+            if !v.is_finite() || *v < 0.0 {
+                *v = 0.0;
+            } else if *v > limit {
+                let n = c.size;
+                return Err(decode_err(
+                    path,
+                    format!(
+                        "value {v:e} at face {} texel (col {}, row {}) is above {limit:e}, the most iblbake integrates without overflow; scale the input down (--exposure -N)",
+                        i / (n * n),
+                        i % n,
+                        (i / n) % n
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(c)
 }
 
 /// A decoded file before its layout is read.
@@ -336,20 +367,21 @@ enum Decoded {
     Cube(crate::cube::Cube, String),
 }
 
-/// The environment, what layout it came from, and whether it is LDR.
-fn lay_out(
-    path: &Path,
-    decoded: Decoded,
-    layout: InputLayout,
-) -> Result<(Environment, String, bool)> {
+/// What a loader made of a file: the lat-long, what layout it came from, whether it is LDR,
+/// and the cube when it was one.
+type LaidOut = (Environment, String, bool, Option<crate::cube::Cube>);
+
+/// The environment, what layout it came from, whether it is LDR, and the cube if it was one.
+fn lay_out(path: &Path, decoded: Decoded, layout: InputLayout) -> Result<LaidOut> {
     match decoded {
         Decoded::Image(img, ldr) => {
             match layout::read(img, layout).map_err(|r| decode_err(path, r))? {
-                layout::Laid::Latlong(env) => Ok((env, "lat-long".into(), ldr)),
+                layout::Laid::Latlong(env) => Ok((env, "lat-long".into(), ldr, None)),
                 layout::Laid::Cube(c, name) => Ok((
                     layout::cube_to_latlong(&c),
                     format!("{name}, {}-px faces", c.size),
                     ldr,
+                    Some(c),
                 )),
             }
         }
@@ -360,13 +392,13 @@ fn lay_out(
                     format!("is a {what}; --input-layout applies to a flat image"),
                 ));
             }
-            Ok((layout::cube_to_latlong(&c), what, false))
+            Ok((layout::cube_to_latlong(&c), what, false, Some(c)))
         }
     }
 }
 
 /// Six face files: each decoded, square and of one size.
-fn load_faces(path: &Path) -> Result<(Environment, String, bool)> {
+fn load_faces(path: &Path) -> Result<LaidOut> {
     let files = faces::resolve(path).map_err(|r| decode_err(path, r))?;
     let mut faces: Vec<layout::Image> = Vec::with_capacity(6);
     let mut ldr = false;
@@ -407,6 +439,7 @@ fn load_faces(path: &Path) -> Result<(Environment, String, bool)> {
         layout::cube_to_latlong(&cube),
         format!("six face files ({}, ...), {n}-px faces", files[0].display()),
         ldr,
+        Some(cube),
     ))
 }
 
@@ -420,6 +453,7 @@ pub fn from_bytes(path: &Path, bytes: Vec<u8>, policy: NonFinitePolicy) -> Resul
         env,
         report,
         blake3,
+        cube: None,
     })
 }
 
