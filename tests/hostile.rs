@@ -468,3 +468,77 @@ fn plan_warnings(o: &Output) -> Vec<String> {
         .map(|w| w.as_str().unwrap().to_string())
         .collect()
 }
+
+/// Runs the CLI with `args` and returns its peak resident set in bytes (`VmHWM`, read from
+/// /proc until it exits), after checking that it succeeded.
+fn peak_rss(args: &[&str]) -> u64 {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_iblbake"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    loop {
+        if let Ok(s) = std::fs::read_to_string(&status) {
+            if let Some(kb) = s
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = peak.max(kb * 1024);
+            }
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            assert!(st.success(), "iblbake {args:?} failed");
+            return peak;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn a_radiance_hdr_peaks_no_higher_than_the_same_exr() {
+    if !Path::new("/proc/self/status").exists() {
+        println!("skipped: no /proc to read a process's peak memory from");
+        return;
+    }
+    // 4096 x 2048 (100 MB decoded) baked to SH9 alone, so the decode is the peak; the .hdr
+    // path once copied the decoder's image into the environment (2x the decoded size).
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (4096usize, 2048usize);
+    let px = |x: usize, y: usize| [(x % 97) as f32 / 9.0, (y % 31) as f32 / 3.0, 0.5];
+    let exr_path = dir.path().join("big.exr");
+    exr::prelude::write_rgb_file(&exr_path, w, h, |x, y| {
+        let p = px(x, y);
+        (p[0], p[1], p[2])
+    })
+    .unwrap();
+    let hdr_path = dir.path().join("big.hdr");
+    let data: Vec<image::Rgb<f32>> = (0..w * h).map(|i| image::Rgb(px(i % w, i / w))).collect();
+    image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(
+        std::fs::File::create(&hdr_path).unwrap(),
+    ))
+    .encode(&data, w, h)
+    .unwrap();
+    drop(data);
+    let peak = |input: &Path| {
+        let out = dir.path().join("out");
+        let (i, o) = (input.to_str().unwrap(), out.to_str().unwrap());
+        peak_rss(&["bake", i, "-o", o, "--products", "sh9", "--force"])
+    };
+    let (exr_peak, hdr_peak) = (peak(&exr_path), peak(&hdr_path));
+    let decoded = (w * h * 12) as f64;
+    println!(
+        "peak / decoded: exr {:.2}x, hdr {:.2}x",
+        exr_peak as f64 / decoded,
+        hdr_peak as f64 / decoded
+    );
+    assert!(
+        hdr_peak <= exr_peak,
+        "the .hdr peaked at {:.2}x the decoded input, the .exr at {:.2}x",
+        hdr_peak as f64 / decoded,
+        exr_peak as f64 / decoded
+    );
+}

@@ -535,13 +535,25 @@ fn decode_hdr<R: std::io::BufRead>(path: &Path, r: R) -> Result<Environment> {
         .map_err(|e| decode_err(path, format!("bad Radiance header: {e}")))?;
     let (w, h) = decoder.dimensions();
     check_size(path, w as u64, h as u64)?;
-    let img = image::DynamicImage::from_decoder(decoder)
-        .map_err(|e| decode_err(path, format!("bad Radiance data: {e}")))?
-        .into_rgb32f();
+    // The decoder writes RGB f32 scanline by scanline into the environment's own pixels,
+    // so the file peaks at the decoded image and one scanline.
+    let mut pixels = vec![[0.0f32; 3]; w as usize * h as usize];
+    let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut pixels);
+    if decoder.color_type() != image::ColorType::Rgb32F
+        || decoder.total_bytes() != bytes.len() as u64
+    {
+        return Err(decode_err(
+            path,
+            "Radiance decoder gave an unexpected pixel layout",
+        ));
+    }
+    decoder
+        .read_image(bytes)
+        .map_err(|e| decode_err(path, format!("bad Radiance data: {e}")))?;
     Ok(Environment {
         width: w as usize,
         height: h as usize,
-        pixels: img.pixels().map(|p| p.0).collect(),
+        pixels,
     })
 }
 

@@ -9,8 +9,17 @@ use std::fmt::Write;
 pub fn run(args: &[String]) -> Result<(), String> {
     let runs: usize = match args {
         [flag, n] if flag == "--runs" => n.parse().map_err(|_| format!("bad --runs {n}"))?,
+        [flag] if flag == "--sizes" => {
+            // Only the input-size table (times and peak memory), printed, docs/bench.md untouched.
+            let out = std::env::temp_dir().join(format!("iblbake-bench-{}", std::process::id()));
+            let mut md = String::new();
+            sizes(&mut md, 3, &out)?;
+            let _ = std::fs::remove_dir_all(&out);
+            println!("{md}");
+            return Ok(());
+        }
         [] => 7,
-        _ => return Err("usage: cargo xtask bench [--runs N]".into()),
+        _ => return Err("usage: cargo xtask bench [--runs N | --sizes]".into()),
     };
     let fixtures = ["sunrise.exr", "interior.exr"];
     let out = std::env::temp_dir().join(format!("iblbake-bench-{}", std::process::id()));
@@ -425,15 +434,30 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
     .env;
     let _ = writeln!(
         md,
-        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR), {runs} runs each, median. The steps are bake.json's `timings_ms`: `load + write` is the wall time outside the in-memory bake (`bake_ms`): reading, decoding and validating the EXR, encoding and writing the files; `other` is the bake's time beside the resample and the specular chain (bright set, irradiance and the LUT where they outlast what they run beside). SH9 runs beside the resample and the filters, so its time is not on top of theirs. Peak memory is the CLI process's own high-water resident set (`VmHWM`), against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms (beside) | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
+        "\n## Input size\n\nThe default full bake by the release CLI (`iblbake bake IN -o OUT --force`) of sunrise.exr upsampled to each size (every pixel repeated; generated here, ZIP-compressed float EXR, and at 8k also a run-length RGBE Radiance .hdr), {runs} runs each, median. The steps are bake.json's `timings_ms`: `load + write` is the wall time outside the in-memory bake (`bake_ms`): reading, decoding and validating the EXR, encoding and writing the files; `other` is the bake's time beside the resample and the specular chain (bright set, irradiance and the LUT where they outlast what they run beside). SH9 runs beside the resample and the filters, so its time is not on top of theirs. Peak memory is the CLI process's own high-water resident set (`VmHWM`), against the decoded input (12 bytes a pixel).\n\n| input | median s | load + write ms | resample ms | specular ms | sh9 ms (beside) | other ms | peak MB | peak / decoded input |\n|---|---|---|---|---|---|---|---|---|"
     );
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
-    for k in [1usize, 2, 4, 8] {
+    // The 8k input also as a Radiance .hdr (run-length RGBE), whose decoder path differs.
+    for (k, ext) in [
+        (1usize, "exr"),
+        (2, "exr"),
+        (4, "exr"),
+        (8, "exr"),
+        (8, "hdr"),
+    ] {
         let (w, h) = (src.width * k, src.height * k);
-        let path = out.join(format!("sunrise-{w}x{h}.exr"));
-        crate::write_exr(&path, (w, h), |x, y| {
-            src.pixels[(y / k) * src.width + x / k]
-        })?;
+        let path = out.join(format!("sunrise-{w}x{h}.{ext}"));
+        let px = |x: usize, y: usize| src.pixels[(y / k) * src.width + x / k];
+        if ext == "hdr" {
+            let data: Vec<image::Rgb<f32>> =
+                (0..w * h).map(|i| image::Rgb(px(i % w, i / w))).collect();
+            let file = std::fs::File::create(&path).map_err(|e| e.to_string())?;
+            image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(file))
+                .encode(&data, w, h)
+                .map_err(|e| e.to_string())?;
+        } else {
+            crate::write_exr(&path, (w, h), px)?;
+        }
         let dir = out.join(format!("size-{k}"));
         let (mut secs, mut steps, mut peak) = (Vec::new(), Vec::new(), 0u64);
         for _ in 0..runs {
@@ -477,7 +501,7 @@ fn sizes(md: &mut String, runs: usize, out: &std::path::Path) -> Result<(), Stri
         let decoded = (w * h * 12) as f64;
         let _ = writeln!(
             md,
-            "| {w}x{h} | {:.3} | {load:.0} | {res:.0} | {spec:.0} | {sh:.0} | {other:.0} | {:.0} | {:.2}x |",
+            "| {w}x{h} {ext} | {:.3} | {load:.0} | {res:.0} | {spec:.0} | {sh:.0} | {other:.0} | {:.0} | {:.2}x |",
             secs[m],
             peak / 1e6,
             peak / decoded
