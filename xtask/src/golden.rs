@@ -1,7 +1,9 @@
 //! `cargo xtask golden`: regenerates `fixtures/expected/<fixture>.json`, OpenImageIO's
 //! statistics of every EXR of each fixture's default bake, and `interior_cloth.json`, those of
-//! interior.exr baked with the `fixtures/scenes/cloth.gltf` plan (sheen chain, RGB LUT). `tests/golden.rs` compares
-//! fresh bakes against them on any machine, without Python.
+//! interior.exr baked with the `fixtures/scenes/cloth.gltf` plan (sheen chain, RGB LUT), with
+//! `<stem>.regions.json` beside each: every EXR's tile means (4 x 4 tiles a face, or of the
+//! LUT), read back from the written file, which see where texels are. `tests/golden.rs`
+//! compares fresh bakes against them on any machine, without Python.
 
 use crate::oiio::{oiio_stats, tools};
 use crate::root;
@@ -55,10 +57,68 @@ pub fn run(args: &[String]) -> Result<(), String> {
             s.label = name.clone();
             stats.insert(name, s);
         }
+        let mut regions = BTreeMap::new();
+        for name in stats.keys() {
+            regions.insert(name.clone(), tile_means(&out.join(name))?);
+        }
+        let path = dir.join(format!("{stem}.regions.json"));
+        let json = serde_json::to_string_pretty(&regions).map_err(|e| e.to_string())?;
+        std::fs::write(&path, json + "\n").map_err(|e| e.to_string())?;
         let path = dir.join(format!("{stem}.json"));
         let json = serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())?;
         std::fs::write(&path, json + "\n").map_err(|e| e.to_string())?;
         println!("wrote {} ({} files)", path.display(), stats.len());
     }
     Ok(())
+}
+
+/// Tiles per side of a face (or of the LUT), as tests/golden.rs cuts them.
+const TILES: usize = 4;
+
+/// Means per channel (R, G and B where present) of the EXR at `path` in tiles: `T x 6T` for
+/// a cube level (`N x 6N`, so each face holds `T x T`, `T = min(4, N)`), `4 x 4` for the LUT.
+fn tile_means(path: &std::path::Path) -> Result<Vec<Vec<f64>>, String> {
+    let img = exr::prelude::read_first_flat_layer_from_file(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let layer = &img.layer_data;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let channels: Vec<Vec<f32>> = ["R", "G", "B"]
+        .iter()
+        .filter_map(|want| {
+            layer
+                .channel_data
+                .list
+                .iter()
+                .find(|c| c.name.to_string() == *want)
+                .map(|c| c.sample_data.values_as_f32().collect())
+        })
+        .collect();
+    let (tx, ty) = if h == 6 * w {
+        (TILES.min(w), 6 * TILES.min(w))
+    } else {
+        (TILES, TILES)
+    };
+    let mut out = Vec::new();
+    for j in 0..ty {
+        for i in 0..tx {
+            let (x0, x1) = (i * w / tx, (i + 1) * w / tx);
+            let (y0, y1) = (j * h / ty, (j + 1) * h / ty);
+            let n = ((x1 - x0) * (y1 - y0)) as f64;
+            out.push(
+                channels
+                    .iter()
+                    .map(|c| {
+                        let mut s = 0.0;
+                        for y in y0..y1 {
+                            for x in x0..x1 {
+                                s += c[y * w + x] as f64;
+                            }
+                        }
+                        s / n
+                    })
+                    .collect(),
+            );
+        }
+    }
+    Ok(out)
 }
