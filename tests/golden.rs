@@ -284,6 +284,9 @@ fn bakes_of_every_fixture_match_their_golden_tile_means() {
     assert!(bad.is_empty(), "cloth plan:\n{}", bad.join("\n"));
 }
 
+/// A change made to a bake before its files would be written.
+type Tamper = fn(&mut bake::Baked);
+
 /// Swaps faces `a` and `b` of a cube level in place.
 fn swap_faces(c: &mut iblbake::cube::Cube, a: usize, b: usize) {
     let f = c.size * c.size;
@@ -303,7 +306,7 @@ fn mirror(c: &mut iblbake::cube::Cube) {
 #[test]
 fn a_swapped_face_or_a_mirrored_level_passes_the_statistics_but_fails_the_tile_means() {
     // Both keep every min, max, mean and deviation of the level: only where texels are shows.
-    let cases: [(&str, &str, fn(&mut bake::Baked)); 3] = [
+    let cases: [(&str, &str, Tamper); 3] = [
         ("skybox +X and -Z swapped", "skybox_mip0.exr", |b| {
             swap_faces(&mut b.skybox.as_mut().unwrap()[0], 0, 5)
         }),
