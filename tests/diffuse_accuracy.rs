@@ -85,3 +85,61 @@ fn interior_irradiance_and_sh9_match_brute_force() {
 fn studio_irradiance_and_sh9_match_brute_force() {
     check("studio.exr");
 }
+
+#[test]
+fn a_band_2_sky_irradiates_with_the_quarter_factor_in_closed_form() {
+    // L = 1 + 3y^2 = 2 P0 + 2 P2(y) with P2 = (3y^2 - 1)/2. The clamped cosine passes band 0
+    // whole and band 2 at a quarter (Funk-Hecke: A_2 / A_0 = (pi/4) / pi), so the irradiance
+    // product (1/pi) ∫ L max(d.n, 0) is E(n) = 2 + (3 n_y^2 - 1)/4 in closed form. A factor of
+    // pi/4 in place of 1/4, or a band dropped, moves E by 0.25 or more at the poles.
+    let env = iblbake::Environment::from_fn(512, 256, |d| {
+        let v = (1.0 + 3.0 * d.y * d.y) as f32;
+        [v, v, v]
+    });
+    let opts = Options {
+        products: Products::IRRADIANCE | Products::SH9,
+        ..Options::default()
+    };
+    let baked = bake::bake(&env, &opts).unwrap();
+    let e = |n: glam::DVec3| 2.0 + (3.0 * n.y * n.y - 1.0) / 4.0;
+    let sh = baked.sh9.unwrap();
+    let (mut worst_sh, mut worst_cube) = (0.0f64, 0.0f64);
+    for i in 0..64 {
+        // Directions from pole to pole, around in azimuth.
+        let y = 1.0 - 2.0 * (i as f64 + 0.5) / 64.0;
+        let phi = 2.399963 * i as f64;
+        let r = (1.0 - y * y).sqrt();
+        let n = glam::DVec3::new(r * phi.cos(), y, r * phi.sin());
+        let got = iblbake::sh::evaluate(&sh.irradiance, n);
+        for g in got {
+            worst_sh = worst_sh.max((g - e(n)).abs() / e(n));
+        }
+    }
+    let irr = baked.irradiance.unwrap();
+    for f in 0..6 {
+        for row in 0..irr.size {
+            for col in 0..irr.size {
+                let n = iblbake::cube::texel_dir(f, irr.size, col, row).as_dvec3();
+                for g in irr.texel(f, col, row) {
+                    worst_cube = worst_cube.max((g as f64 - e(n)).abs() / e(n));
+                }
+            }
+        }
+    }
+    println!(
+        "band-2 sky: SH9 irradiance off the closed form by {:.2e}, the cube by {:.2e} (relative, worst)",
+        worst_sh, worst_cube
+    );
+    // SH9 holds L exactly (bands 0 and 2 only), so what is left is the lat-long's piecewise
+    // constant rows, of the order of (pi/256)^2/24 ~ 6e-6 (measured 1.1e-5); the cube is the
+    // filter's estimate (measured 6.5e-4). Both bounds are about 2x what was measured (the
+    // bake is deterministic), far below what a wrong band factor moves (>= 0.1).
+    assert!(
+        worst_sh <= 2.5e-5,
+        "SH9 irradiance {worst_sh:.2e} off the closed form"
+    );
+    assert!(
+        worst_cube <= 1.5e-3,
+        "irradiance cube {worst_cube:.2e} off the closed form"
+    );
+}

@@ -310,12 +310,19 @@ fn tiny_inputs_of_1x1_and_2x1_bake_every_product() {
         for t in &b.skybox.unwrap()[0].data {
             assert_eq!(*t, [2.0, 1.0, 0.5]);
         }
-        for c in &b.specular.unwrap().1 {
-            assert!(c
-                .data
-                .iter()
-                .flatten()
-                .all(|v| (v - 0.5).abs() < 2.0 && v.is_finite()));
+        // A constant is every lobe's and the clamped cosine's fixed point: each normalised
+        // estimate gives it back up to f32 summation (~1e-6; 1e-5 is the bound).
+        let want = [2.0f32, 1.0, 0.5];
+        let cubes = b.specular.unwrap().1.into_iter().chain(b.irradiance);
+        for (k, c) in cubes.enumerate() {
+            for t in &c.data {
+                for ch in 0..3 {
+                    assert!(
+                        (t[ch] - want[ch]).abs() <= 1e-5 * want[ch],
+                        "{w}x{h}: cube {k} texel {t:?} for {want:?}"
+                    );
+                }
+            }
         }
     }
 }

@@ -522,3 +522,77 @@ fn a_turned_cube_input_says_its_skybox_came_from_the_lat_long() {
     let manifest = std::fs::read_to_string(out.join("bake.json")).unwrap();
     assert!(manifest.contains("skybox from the lat-long"), "{manifest}");
 }
+
+/// The tests' own solid angle of texel `(col, row)` of a face `n` wide: the area element
+/// `atan(xy / sqrt(1 + x^2 + y^2))` between its corners.
+fn texel_omega(n: usize, col: usize, row: usize) -> f64 {
+    let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
+    let a = |x: f64, y: f64| (x * y).atan2((1.0 + x * x + y * y).sqrt());
+    let (x0, x1, y0, y1) = (c(col), c(col + 1), c(row), c(row + 1));
+    (a(x1, y1) - a(x0, y1) - a(x1, y0) + a(x0, y0)).abs()
+}
+
+/// Each channel's energy `Σ L Ω` of a lat-long, with the tests' own pixel solid angles.
+fn latlong_energy(env: &Environment) -> [f64; 3] {
+    use std::f64::consts::PI;
+    let (w, h) = (env.width, env.height);
+    let mut e = [0.0f64; 3];
+    for row in 0..h {
+        let (t0, t1) = (PI * row as f64 / h as f64, PI * (row + 1) as f64 / h as f64);
+        let om = (t0.cos() - t1.cos()) * 2.0 * PI / w as f64;
+        for col in 0..w {
+            let p = env.pixels[row * w + col];
+            for k in 0..3 {
+                e[k] += p[k] as f64 * om;
+            }
+        }
+    }
+    e
+}
+
+#[test]
+fn cube_to_latlong_hands_every_texels_energy_over_exactly() {
+    // One lit texel at a time (a face centre, an edge, a corner, on three faces) and a sun-like
+    // texel next to dark ones: the lat-long must hold exactly that texel's energy, so no
+    // energy moves between texels on the way (f32 pixel sums: 1e-5 relative is the bound).
+    let n = 24;
+    let mut cases = Vec::new();
+    for (face, col, row) in [(0, 12, 12), (2, 0, 7), (5, 23, 23), (4, 0, 0), (3, 11, 23)] {
+        let mut c = Cube::filled(n, [0.0; 3]);
+        c.data[(face * n + row) * n + col] = [1.0, 2.0, 4.0];
+        cases.push((
+            format!("texel ({face}, {col}, {row})"),
+            c,
+            texel_omega(n, col, row),
+        ));
+    }
+    for (what, c, omega) in cases {
+        let e = latlong_energy(&iblbake::input::layout::cube_to_latlong(&c));
+        for (k, want) in [1.0, 2.0, 4.0].iter().enumerate() {
+            let want = want * omega;
+            assert!(
+                (e[k] - want).abs() <= 1e-5 * want,
+                "{what}: channel {k} energy {} for {want}",
+                e[k]
+            );
+        }
+    }
+    // Every texel different, with a 1e4 spike: the totals agree.
+    let mut c = Cube::from_fn(n, |f, x, y| {
+        let v = 0.1 + ((f * 7 + x * 3 + y * 5) % 11) as f32;
+        [v, 2.0 * v, 0.5 * v]
+    });
+    c.data[3 * n * n + 40] = [1e4; 3];
+    let e = latlong_energy(&iblbake::input::layout::cube_to_latlong(&c));
+    for k in 0..3 {
+        let mut want = 0.0;
+        for (i, t) in c.data.iter().enumerate() {
+            want += t[k] as f64 * texel_omega(n, i % n, (i / n) % n);
+        }
+        assert!(
+            (e[k] - want).abs() <= 1e-5 * want,
+            "channel {k}: {} for {want}",
+            e[k]
+        );
+    }
+}
