@@ -104,8 +104,8 @@ impl Taps {
     #[inline]
     pub fn weighted_mean(&self, chain: &SeamlessChain, frame: [Vec3; 3]) -> DVec3 {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2 (crate::simd::avx2 checked it).
             return unsafe { self.weighted_mean_avx2(chain, frame) };
         }
         self.weighted_mean_portable(chain, frame)

@@ -51,6 +51,7 @@ pub mod scene;
 #[cfg(feature = "scene")]
 pub use scene::plan;
 pub mod sh;
+pub(crate) mod simd;
 pub mod stats;
 pub mod sun;
 

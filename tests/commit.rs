@@ -18,10 +18,6 @@ fn iblbake() -> Command {
 }
 
 /// Whether tests that need root powers (mount, chattr) must run: under CI they may not skip.
-fn must_run() -> bool {
-    std::env::var_os("CI").is_some()
-}
-
 /// The paths every file entry of bake.json in `dir` names, with its BLAKE3.
 fn listed(m: &serde_json::Value) -> Vec<(String, String)> {
     let mut out = Vec::new();
@@ -267,9 +263,9 @@ fn an_immutable_output_directory_fails_the_commit_and_keeps_the_earlier_bake() {
     run_ok(faces_bake(&out, false));
     let key = verify(&out, &[]).unwrap();
     if !sh("chattr", &["+i", out.to_str().unwrap()]) {
-        assert!(!must_run(), "chattr +i failed under CI");
-        println!(
-            "skipped: chattr +i is not available here (needs root and a filesystem with flags)"
+        common::skip(
+            "commit: chattr +i",
+            "chattr +i is not available here (needs root and a filesystem with flags)",
         );
         return;
     }
@@ -341,8 +337,10 @@ fn a_full_filesystem_fails_the_bake_in_one_line_and_keeps_the_earlier_one() {
     // Room for one bake and a half (tmpfs counts whole pages: a margin of a page a file).
     let kib = (bytes * 3 / 2) / 1024 + 4 * 90;
     let Some(fs) = Tmpfs::mount(&root.path().join("mnt"), kib) else {
-        assert!(!must_run(), "mounting a tmpfs failed under CI");
-        println!("skipped: cannot mount a tmpfs here (needs root)");
+        common::skip(
+            "commit: full tmpfs",
+            "cannot mount a tmpfs here (needs root)",
+        );
         return;
     };
     let out = fs.0.join("out");

@@ -146,3 +146,81 @@ fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     v.sort();
     v
 }
+
+/// Asserts that `b` holds the same files as `a`, byte for byte (bake.json without timings).
+fn same_files(a: &std::path::Path, b: &std::path::Path, what: &str) {
+    let (fa, fb) = (files(a), files(b));
+    let names = |f: &[(String, Vec<u8>)]| f.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&fa), names(&fb), "{what}: different files");
+    for ((name, x), (_, y)) in fa.iter().zip(&fb) {
+        if name == "bake.json" {
+            assert_eq!(without_timings(x), without_timings(y), "bake.json, {what}");
+        } else {
+            assert!(x == y, "{name} differs, {what}");
+        }
+    }
+}
+
+#[test]
+fn default_bakes_where_node_grids_and_the_splat_run_are_byte_identical_across_threads_and_simd_paths(
+) {
+    // 256 px: the default bake, whose specular levels run on node grids; 64 px: a 1024-wide
+    // source is then more than 4x the cube, so the resample is the sub-cell splat. Each at 1,
+    // 2 and 16 threads in this process (AVX2 loops where the CPU has them), and by the CLI
+    // with IBLBAKE_PORTABLE=1 (the portable loops).
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let avx2 = avx2 && std::env::var_os("IBLBAKE_PORTABLE").is_none();
+    eprintln!(
+        "simd paths compared: {}",
+        if avx2 {
+            "AVX2 (threads 1, 2, 16) against portable (IBLBAKE_PORTABLE=1)"
+        } else {
+            "portable only"
+        }
+    );
+    if !avx2 {
+        common::skip(
+            "determinism: AVX2 against portable",
+            "this CPU has no AVX2 (or IBLBAKE_PORTABLE is set): only the portable loops ran",
+        );
+    }
+    let input = fixture("sunrise.exr");
+    let root = tempfile::tempdir().unwrap();
+    for size in [256usize, 64] {
+        let dir = |t: &str| root.path().join(format!("{size}-{t}"));
+        for t in [1usize, 2, 16] {
+            let o = Options {
+                size,
+                threads: Some(t),
+                ..Options::default()
+            };
+            Bake::new(&input)
+                .out_dir(dir(&t.to_string()))
+                .options(o)
+                .run()
+                .unwrap();
+        }
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_iblbake"))
+            .args(["bake", input.to_str().unwrap(), "-o"])
+            .arg(dir("portable"))
+            .args(["--size", &size.to_string(), "--threads", "2"])
+            .env("IBLBAKE_PORTABLE", "1")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for other in ["2", "16", "portable"] {
+            same_files(
+                &dir("1"),
+                &dir(other),
+                &format!("{size} px: 1 thread against {other}"),
+            );
+        }
+    }
+}

@@ -501,7 +501,10 @@ fn peak_rss(args: &[&str]) -> u64 {
 #[test]
 fn a_radiance_hdr_peaks_no_higher_than_the_same_exr() {
     if !Path::new("/proc/self/status").exists() {
-        println!("skipped: no /proc to read a process's peak memory from");
+        common::skip(
+            "hostile: .hdr peak memory",
+            "no /proc to read a process's peak memory from",
+        );
         return;
     }
     // 4096 x 2048 (100 MB decoded) baked to SH9 alone, so the decode is the peak; the .hdr

@@ -187,8 +187,8 @@ impl Quadrature {
     /// `(A, B)` at one `n.v` and perceptual roughness.
     pub fn integrate(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2 (crate::simd::avx2 checked it).
             return unsafe { self.integrate_avx2(nv, roughness, g) };
         }
         self.integrate_portable(nv, roughness, g)

@@ -416,8 +416,8 @@ impl<'a> BrightTerm<'a> {
     fn eval(&self, d: Vec3) -> Vec3 {
         if self.lobe == Lobe::Ggx {
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
+            if crate::simd::avx2() {
+                // SAFETY: the CPU has AVX2 (crate::simd::avx2 checked it).
                 return unsafe { self.eval_ggx_avx2(d) };
             }
             return self.eval_ggx(d);

@@ -283,3 +283,25 @@ pub fn load_fixture(name: &str) -> iblbake::Environment {
         .expect("fixture loads")
         .env
 }
+
+/// Where tests record what they could not run; `cargo xtask test` prints it in its summary.
+pub const SKIP_LOG: &str = concat!(env!("CARGO_TARGET_TMPDIR"), "/skipped.log");
+
+/// Records that `test` could not run here, and why: one line in [`SKIP_LOG`] and on stderr.
+/// Under `CI` (set, as CI sets it) nothing may be skipped, so this fails the test instead.
+pub fn skip(test: &str, why: &str) {
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{test} cannot be skipped under CI: {why}"
+    );
+    let line = format!("{test}: {why}\n");
+    eprint!("skipped: {line}");
+    use std::io::Write;
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(SKIP_LOG)
+    {
+        let _ = f.write_all(line.as_bytes());
+    }
+}

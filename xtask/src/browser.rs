@@ -81,8 +81,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let exe = match install() {
         Ok(e) => e,
         Err(why) => {
-            println!("browser: skipped (Chromium cannot be installed here: {why})");
-            return Ok(());
+            return crate::skip(
+                "browser",
+                &format!("Chromium cannot be installed here: {why}"),
+            )
         }
     };
     let work = root().join("target/browser-check");

@@ -64,6 +64,27 @@ pub fn run_command(what: &str, cmd: &mut std::process::Command) -> Result<(), St
     }
 }
 
+/// Checks that could not run in this process, with why (for `cargo xtask test`'s summary).
+static SKIPPED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// Records that check `what` cannot run here because of `why`, in one printed line; under
+/// `CI` nothing may be skipped, so it is an error there.
+pub fn skip(what: &str, why: &str) -> Result<(), String> {
+    if std::env::var_os("CI").is_some() {
+        return Err(format!("{what} cannot be skipped under CI: {why}"));
+    }
+    println!("{what}: skipped ({why})");
+    if let Ok(mut s) = SKIPPED.lock() {
+        s.push(format!("{what}: {why}"));
+    }
+    Ok(())
+}
+
+/// What [`skip`] recorded so far.
+pub fn skipped() -> Vec<String> {
+    SKIPPED.lock().map(|s| s.clone()).unwrap_or_default()
+}
+
 /// Installs Debian packages with apt-get (no recommends, no prompts); an error names them.
 pub fn apt_install(packages: &[&str]) -> Result<(), String> {
     run_command(

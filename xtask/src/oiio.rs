@@ -72,14 +72,11 @@ pub fn tools() -> Result<Option<Tools>, String> {
     if ok && t.oiiotool.exists() {
         return Ok(Some(t));
     }
-    let msg =
-        "OpenImageIO could not be installed from PyPI (no network?): the OIIO check is skipped";
-    if std::env::var_os("CI").is_some() {
-        Err(format!("{msg}, but it must run in CI"))
-    } else {
-        println!("{msg}.");
-        Ok(None)
-    }
+    crate::skip(
+        "oiio",
+        "OpenImageIO could not be installed from PyPI (no network?)",
+    )?;
+    Ok(None)
 }
 
 /// OpenImageIO's statistics of `path` (`ImageBufAlgo.computePixelStats`, what

@@ -70,8 +70,8 @@ impl Grid<'_> {
     /// (the bright ones, 3..5 and 7, are added afterwards).
     fn accumulate_face(&self, face: usize) -> Vec<[f64; 8]> {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        if crate::simd::avx2() {
+            // SAFETY: the CPU has AVX2 (crate::simd::avx2 checked it).
             return unsafe { self.accumulate_face_avx2(face) };
         }
         self.accumulate_face_portable(face)
