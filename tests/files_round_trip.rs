@@ -244,3 +244,102 @@ fn rgb9e5_ktx2_cubemaps_read_back_within_shared_exponent_precision() {
         Some(ktx2::Format::R16G16_SFLOAT)
     );
 }
+
+/// The texels of BC6H KTX2 cube level `level` (`n` wide), decoded with `bcdec_rs` directly:
+/// six faces of `(n / 4)^2` 16-byte blocks, row-major, zstd undone where the file says so.
+fn bc6h_level(bytes: &[u8], level: usize, n: usize) -> Vec<[f32; 3]> {
+    let r = ktx2::Reader::new(bytes).expect("valid KTX2");
+    assert_eq!(r.header().format, Some(ktx2::Format::BC6H_UFLOAT_BLOCK));
+    let raw = r.levels().nth(level).unwrap().data;
+    let data = match r.header().supercompression_scheme {
+        Some(ktx2::SupercompressionScheme::Zstandard) => zstd::decode_all(raw).unwrap(),
+        None => raw.to_vec(),
+        Some(s) => panic!("unexpected supercompression {s:?}"),
+    };
+    let b = n.div_ceil(4);
+    assert_eq!(data.len(), 6 * b * b * 16, "level {level} byte size");
+    let mut out = vec![[0.0f32; 3]; 6 * n * n];
+    for face in 0..6 {
+        for by in 0..b {
+            for bx in 0..b {
+                let at = ((face * b + by) * b + bx) * 16;
+                let mut block = [0.0f32; 48];
+                bcdec_rs::bc6h_float(&data[at..at + 16], &mut block, 12, false);
+                for y in 0..4 {
+                    for x in 0..4 {
+                        let (col, row) = (bx * 4 + x, by * 4 + y);
+                        if col < n && row < n {
+                            let p = &block[(y * 4 + x) * 3..][..3];
+                            out[(face * n + row) * n + col] = [p[0], p[1], p[2]];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Per-texel relative RMS and largest error of `got` against `want` over every channel,
+/// relative to the texel with a floor of 5 % of the level's mean (for dark texels).
+fn bc6h_error(got: &[[f32; 3]], want: &[[f32; 3]], mean: [f64; 3]) -> (f64, f64) {
+    let (mut se, mut worst, mut count) = (0.0f64, 0.0f64, 0usize);
+    for (g, w) in got.iter().zip(want) {
+        for ch in 0..3 {
+            let e = (g[ch] as f64 - w[ch] as f64).abs() / (w[ch] as f64 + 0.05 * mean[ch]);
+            se += e * e;
+            worst = worst.max(e);
+            count += 1;
+        }
+    }
+    ((se / count as f64).sqrt(), worst)
+}
+
+#[test]
+fn bc6h_cubes_decoded_independently_match_the_bake_texel_by_texel() {
+    // sunrise is lopsided (a sun, a bright horizon on one side), so a swapped or mirrored
+    // face, or blocks in the wrong order, would be far off; what is left is BC6H's own error.
+    let path = fixture("sunrise.exr");
+    let opts = Options {
+        products: Products::SKYBOX | Products::SPECULAR,
+        precision: Precision::Bc6h,
+        size: 64,
+        ..Options::default()
+    };
+    let loaded = input::load(&path, opts.nonfinite).unwrap();
+    let baked = bake::bake(&loaded.env, &opts).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    output::write(&path, &loaded, &baked, dir.path(), &opts, String::new()).unwrap();
+    let chains = [
+        ("skybox.ktx2", baked.skybox.as_ref().unwrap()),
+        ("specular.ktx2", &baked.specular.as_ref().unwrap().1),
+    ];
+    for (file, chain) in chains {
+        let bytes = std::fs::read(dir.path().join(file)).unwrap();
+        for (k, c) in chain.iter().enumerate().filter(|(_, c)| c.size >= 4) {
+            let got = bc6h_level(&bytes, k, c.size);
+            let (rms, worst) = bc6h_error(&got, &c.data, c.mean());
+            eprintln!(
+                "{file} level {k} ({} px): BC6H RMS {rms:.4}, largest {worst:.4}",
+                c.size
+            );
+            // Measured: RMS 1.4-9.8 % (the 4 px level, one block a face, worst), largest
+            // 71 % (the 4x4 block holding the sun, whose endpoints span the sun and the sky).
+            // The bounds are about 2x the worst level's.
+            assert!(
+                rms < 0.2 && worst < 1.5,
+                "{file} level {k}: RMS {rms}, largest {worst}"
+            );
+            if k == 0 {
+                // The check sees a face out of place: +X and -X swapped is far outside it.
+                let n2 = c.size * c.size;
+                let mut swapped = c.data.clone();
+                for i in 0..n2 {
+                    swapped.swap(i, n2 + i);
+                }
+                let (rms, _) = bc6h_error(&got, &swapped, c.mean());
+                assert!(rms > 0.2, "{file}: a swapped face gives only RMS {rms}");
+            }
+        }
+    }
+}

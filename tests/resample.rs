@@ -1,8 +1,8 @@
 //! The lat-long -> cube resample against a brute force that shares none of its code: each
 //! texel's area average taken from a fine grid of points on the texel, weighted by the
 //! cube's area element, each point reading the source pixel it falls in. Exact overlaps are
-//! held to it texel by texel; the splat (sources finer than the cube) to what it
-//! promises, a sun's energy.
+//! held to it texel by texel, and so is the splat (sources finer than the cube), with its
+//! own, larger figures, and a sun's energy.
 
 use iblbake::bright::{self, BrightSet};
 use iblbake::cube::{self, Cube};
@@ -147,5 +147,31 @@ fn resample_keeps_a_one_pixel_sun_energy_and_leaves_it_out_of_the_dim_cube() {
             })
             .fold(0.0f64, f64::max);
         assert!(worst < 0.01, "sun texel off by {worst}");
+    }
+}
+
+#[test]
+fn splat_resample_of_a_pixel_checkerboard_is_near_its_area_average_texel_by_texel() {
+    // Sources finer than the cube (4 and 8 pixels a texel across: the 4k and 8k inputs at
+    // their default sizes) go through the sub-cell splat; each texel is held to the brute
+    // force's area average on the same 10:1 single-pixel checker, the splat's hardest case.
+    // A sub-cell goes whole to the texel its centre falls in, and a pixel a quarter of a
+    // texel wide is not split (sub-cells are at most two thirds of a texel), so every texel
+    // edge misplaces up to a pixel's strip: measured RMS 5.4 % and largest 26 % at 4 pixels a
+    // texel, 1.6 % and 5.5 % at 8. The bounds are about 2x those; docs/accuracy.md and the
+    // README state the splat's figures beside the exact overlaps'.
+    for (w, h, n, rms_max, worst_max) in [
+        (512usize, 256usize, 32usize, 0.11, 0.52),
+        (1024, 512, 32, 0.032, 0.11),
+    ] {
+        assert!(skybox::splats(w, n));
+        let env = checker(w, h);
+        let r = skybox::resample(&env, &BrightSet::none(&env), n);
+        let (rms, worst) = errors(&env, &r.skybox);
+        eprintln!("splat {w}x{h} on {n}: relative error RMS {rms:.5}, largest {worst:.4}");
+        assert!(
+            rms < rms_max && worst < worst_max,
+            "{w}x{h} on {n}: RMS {rms}, largest {worst}"
+        );
     }
 }
