@@ -3,7 +3,7 @@
 mod common;
 use common::fixture;
 use iblbake::{Bake, Options};
-use std::time::{Duration, SystemTime};
+use std::time::SystemTime;
 
 fn small() -> Options {
     Options {
@@ -14,19 +14,25 @@ fn small() -> Options {
     }
 }
 
-fn mtimes(dir: &std::path::Path) -> Vec<(String, SystemTime)> {
+/// Every file of `dir` with its inode and mtime, and the directory's own inode: a bake
+/// writes new files and swaps a new directory in, so a rewrite shows in the inodes even where
+/// timestamps are too coarse to.
+fn identities(dir: &std::path::Path) -> (u64, Vec<(String, u64, SystemTime)>) {
+    use std::os::unix::fs::MetadataExt;
     let mut v: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| {
             let e = e.unwrap();
+            let m = e.metadata().unwrap();
             (
                 e.file_name().into_string().unwrap(),
-                e.metadata().unwrap().modified().unwrap(),
+                m.ino(),
+                m.modified().unwrap(),
             )
         })
         .collect();
     v.sort();
-    v
+    (dir.metadata().unwrap().ino(), v)
 }
 
 #[test]
@@ -38,15 +44,14 @@ fn a_second_bake_with_the_same_key_writes_nothing() {
         .run()
         .unwrap();
     assert!(!first.cached);
-    let before = mtimes(dir.path());
-    std::thread::sleep(Duration::from_millis(20));
+    let before = identities(dir.path());
     let second = Bake::new(fixture("studio.exr"))
         .out_dir(dir.path())
         .options(small())
         .run()
         .unwrap();
     assert!(second.cached && second.manifest.is_none());
-    assert_eq!(before, mtimes(dir.path()), "files were touched");
+    assert_eq!(before, identities(dir.path()), "files were touched");
     assert_eq!(second.sh9, first.sh9);
     assert_eq!(second.specular_levels, first.specular_levels);
     assert_eq!(second.files.len(), first.files.len());
@@ -130,20 +135,11 @@ fn example_build_script_crate_builds_runs_and_does_not_rebake() {
         String::from_utf8_lossy(&o.stderr).to_string()
     };
     build();
-    let bake_json = || {
-        glob_out_dir(&target)
-            .join("ibl/bake.json")
-            .metadata()
-            .unwrap()
-            .modified()
-            .unwrap()
-    };
+    let bake_json = || identities(&glob_out_dir(&target).join("ibl"));
     let t0 = bake_json();
-    // Nothing changed: cargo does not rerun the build script (it may replay the earlier run's
-    // warnings, so the log proves nothing here); nothing is rebaked.
-    build();
-    assert_eq!(t0, bake_json());
-    // The build script forced to rerun (its own file touched): the cache answers.
+    // The build script forced to rerun (its own file touched): the cache answers, and no
+    // file is rewritten (the same inodes). (A plain rebuild would not rerun build.rs at all,
+    // which is cargo's doing, not ours, so it is not asserted.)
     let bs = root.join("examples/build-script/build.rs");
     let f = std::fs::File::options().append(true).open(&bs).unwrap();
     f.set_modified(SystemTime::now()).unwrap();

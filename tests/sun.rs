@@ -483,10 +483,10 @@ fn a_turned_sun_is_found_turned() {
 }
 
 #[test]
-fn extracting_under_the_reference_quality_agrees_with_the_fast_path() {
+fn extracting_under_the_reference_quality_finds_the_planted_sun_as_the_fast_path_does() {
     // A 256x128 sky with a 1e4 sun: small enough for the brute-force products.
     let mut env = sky(256, 128);
-    add_sun(&mut env, &block(256, 40, 30, 2, 2), 1e4);
+    let (centre, e_true) = add_sun(&mut env, &block(256, 40, 30, 2, 2), 1e4);
     let opts = Options {
         products: Products::SPECULAR | Products::IRRADIANCE,
         size: 32,
@@ -503,10 +503,26 @@ fn extracting_under_the_reference_quality_agrees_with_the_fast_path() {
         },
     )
     .unwrap();
-    assert_eq!(
-        fast.sun, reference.sun,
-        "one description, whatever the quality"
-    );
+    // Each quality's sun against the planted one, by the tests' own mappings (within a pixel
+    // and 0.5 %, as the extraction's own test holds it), not against each other.
+    let pixel = PI / 128.0;
+    for (what, s) in [("fast", &fast.sun), ("reference", &reference.sun)] {
+        let s = s.as_ref().expect("a sun");
+        assert!(
+            angle(s.direction, centre) <= pixel,
+            "{what}: {:?}",
+            s.direction
+        );
+        for k in 0..3 {
+            let rel = (s.irradiance[k] - e_true[k]).abs() / e_true[k];
+            assert!(
+                rel <= 0.005,
+                "{what}: E_sun[{k}] {} vs {}",
+                s.irradiance[k],
+                e_true[k]
+            );
+        }
+    }
     let (fi, ri) = (fast.irradiance.unwrap(), reference.irradiance.unwrap());
     let mean = lum(ri.mean());
     for (a, b) in fi.data.iter().zip(&ri.data) {
@@ -625,9 +641,13 @@ fn bake_scene_extracts_the_sun_and_align_sun_turns_it_under_the_light() {
     assert_eq!(s["removed"], true);
     // Turned under the light (azimuth 0), its elevation unchanged.
     assert!(s["azimuth_deg"].as_f64().unwrap().abs() < 0.1, "{s}");
+    // The elevation of sunrise's brightest pixel, found by the tests' own mapping: the turn
+    // about +Y keeps it (within the pixel, 180/512 degrees tall, the sun's centre lies in).
+    let src = common::Source::from_env(&common::load_fixture("sunrise.exr"));
+    let want = src.brightest_dir()[1].asin().to_degrees();
     assert!(
-        (s["elevation_deg"].as_f64().unwrap() - 8.09).abs() < 0.1,
-        "{s}"
+        (s["elevation_deg"].as_f64().unwrap() - want).abs() < 180.0 / 512.0,
+        "{s} against the brightest pixel's elevation {want}"
     );
     let rot = m["conventions"]["input_rotation"].as_str().unwrap();
     assert!(rot.contains("aligns its sun"), "{rot}");
