@@ -1,7 +1,8 @@
 //! The presets are error targets: every specular level at r >= 0.2 of a `draft`, `default` or
 //! `high` bake is within 3 %, 1 % or 0.3 % relative RMSE of the tests' own brute force, on
 //! the fixtures and on environments made to be hard, at the default 256 px chain (whose r = 0.2
-//! to 0.6 levels are sampled on node grids).
+//! to 0.6 levels are sampled on node grids); on a 4k input (the splat resample), with the sun
+//! extracted, and on a cube input (where `high` is not kept: see its test).
 
 mod common;
 use common::*;
@@ -69,19 +70,34 @@ fn big_window(w: usize, h: usize) -> Environment {
 
 /// Bakes `env` at each preset and checks every level at r >= 0.2 against the brute force
 /// (computed once per level, on 192 texels).
+/// Every preset.
+const ALL: [Quality; 3] = [Quality::Draft, Quality::Default, Quality::High];
+
 fn check(name: &str, env: &Environment, size: usize) {
-    let src = Source::from_env(env);
-    let presets = [Quality::Draft, Quality::Default, Quality::High];
+    let bake = |opts: &Options| bake::bake(env, opts).unwrap();
+    check_against(name, &bake, env, (size, 192), Options::default(), &ALL);
+}
+
+/// Each of `presets`' bakes (by `bake`, of `base` with the preset and `size`) against the
+/// brute force over `truth`, on `picks` texels a level.
+fn check_against(
+    name: &str,
+    bake: &dyn Fn(&Options) -> bake::Baked,
+    truth: &Environment,
+    (size, picks): (usize, usize),
+    base: Options,
+    presets: &[Quality],
+) {
+    let src = Source::from_env(truth);
     let bakes: Vec<_> = presets
         .iter()
         .map(|&quality| {
-            let opts = Options {
+            bake(&Options {
                 products: Products::SPECULAR,
                 size,
                 quality,
-                ..Options::default()
-            };
-            bake::bake(env, &opts).unwrap()
+                ..base.clone()
+            })
         })
         .collect();
     let (plan, _) = bakes[0].specular.as_ref().unwrap();
@@ -90,7 +106,7 @@ fn check(name: &str, env: &Environment, size: usize) {
             continue;
         }
         let n = level.size;
-        let picks = pick_texels(n, 192, 31 + k as u64);
+        let picks = pick_texels(n, picks, 31 + k as u64);
         let idx: Vec<usize> = picks.iter().map(|&(f, c, r)| (f * n + r) * n + c).collect();
         let refs: Vec<[f64; 3]> = {
             use rayon::prelude::*;
@@ -187,4 +203,171 @@ fn bake_json_states_the_target_each_level_was_held_to() {
         "fixed",
     );
     assert_eq!(fixed.error_target, None, "--samples is fixed work");
+}
+
+/// sunrise.exr upsampled `k` times (every pixel repeated): its content at a finer grid.
+fn sunrise_at(k: usize) -> Environment {
+    let src = load_fixture("sunrise.exr");
+    let (w, h) = (src.width * k, src.height * k);
+    Environment {
+        width: w,
+        height: h,
+        pixels: (0..w * h)
+            .map(|i| src.pixels[(i / w / k) * src.width + (i % w) / k])
+            .collect(),
+    }
+}
+
+#[test]
+fn presets_hold_their_error_targets_on_a_4k_input_through_the_splat() {
+    let env = sunrise_at(4);
+    assert!(iblbake::products::skybox::splats(env.width, 256));
+    let bake = |opts: &Options| bake::bake(&env, opts).unwrap();
+    check_against(
+        "sunrise 4096x2048",
+        &bake,
+        &env,
+        (256, 32),
+        Options::default(),
+        &ALL,
+    );
+}
+
+#[test]
+fn presets_hold_their_error_targets_with_the_sun_extracted() {
+    // The products are of the sky with its sun taken out (the light carries it): the truth is
+    // the brute force over that filled sky.
+    let env = load_fixture("sunrise.exr");
+    let (_, filled) = iblbake::sun::extract(&env, iblbake::SunMode::Extract, None)
+        .unwrap()
+        .expect("sunrise has a sun");
+    let filled = filled.expect("extract fills the sun's disc");
+    let bake = |opts: &Options| bake::bake(&env, opts).unwrap();
+    let base = Options {
+        sun: iblbake::SunMode::Extract,
+        ..Options::default()
+    };
+    check_against(
+        "sunrise, sun extracted",
+        &bake,
+        &filled,
+        (256, 96),
+        base,
+        &ALL,
+    );
+}
+
+/// The texel of a cube `n` wide that direction `d` falls in, by the tests' own inverse of
+/// CONVENTIONS.md's face table (the major axis, then the face coordinates).
+fn cube_texel(n: usize, d: V3) -> (usize, usize, usize) {
+    let [x, y, z] = d;
+    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+    let (face, sc, tc) = if ax >= ay && ax >= az {
+        if x > 0.0 {
+            (0, -z / ax, -y / ax)
+        } else {
+            (1, z / ax, -y / ax)
+        }
+    } else if ay >= az {
+        if y > 0.0 {
+            (2, x / ay, z / ay)
+        } else {
+            (3, x / ay, -z / ay)
+        }
+    } else if z > 0.0 {
+        (4, x / az, -y / az)
+    } else {
+        (5, -x / az, -y / az)
+    };
+    let t = |c: f64| (((c + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
+    (face, t(sc), t(tc))
+}
+
+#[test]
+fn presets_hold_their_error_targets_on_a_cube_input() {
+    // A 64 px cube (sunrise's own skybox) read as a strip. The truth is the cube itself, on a
+    // lat-long 32 times its width (each pixel the texel its centre falls in, by the tests'
+    // own mapping), not the lat-long the bake makes of it.
+    let n = 64;
+    let cube = bake::bake(
+        &load_fixture("sunrise.exr"),
+        &Options {
+            products: Products::SKYBOX,
+            size: n,
+            ..Options::default()
+        },
+    )
+    .unwrap()
+    .skybox
+    .unwrap()
+    .remove(0);
+    for f in 0..6 {
+        for (c, r) in [(0, 0), (5, 60), (63, 31)] {
+            assert_eq!(
+                cube_texel(n, cube_dir(f, n, c, r)),
+                (f, c, r),
+                "the inverse"
+            );
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let strip = dir.path().join("strip.exr");
+    exr::prelude::write_rgb_file(&strip, n, 6 * n, |x, y| {
+        let t = cube.texel(y / n, x, y % n);
+        (t[0], t[1], t[2])
+    })
+    .unwrap();
+    let loaded = iblbake::input::load(&strip, iblbake::NonFinitePolicy::Refuse).unwrap();
+    assert!(loaded.cube.is_some());
+    // Each pixel's texel, then every texel's pixels scaled so that together they hold exactly
+    // the texel's energy (its solid angle by the area element between its corners): point
+    // sampling alone would give a one-texel sun 64 +- 8 pixels' worth, 3 % of the total here.
+    use std::f64::consts::PI;
+    let (w, h) = (32 * n, 16 * n);
+    let texel_of: Vec<(usize, usize, usize)> = (0..w * h)
+        .map(|i| {
+            let theta = PI * ((i / w) as f64 + 0.5) / h as f64;
+            let phi = 2.0 * PI * (((i % w) as f64 + 0.5) / w as f64 - 0.5);
+            cube_texel(n, ll_dir(theta, phi))
+        })
+        .collect();
+    let pixel_omega = |i: usize| {
+        let (t0, t1) = (
+            PI * (i / w) as f64 / h as f64,
+            PI * (i / w + 1) as f64 / h as f64,
+        );
+        (t0.cos() - t1.cos()) * 2.0 * PI / w as f64
+    };
+    let mut coverage = vec![0.0f64; 6 * n * n];
+    for (i, &(f, c, r)) in texel_of.iter().enumerate() {
+        coverage[(f * n + r) * n + c] += pixel_omega(i);
+    }
+    let omega = |c: usize, r: usize| {
+        let e = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
+        let a = |x: f64, y: f64| (x * y).atan2((1.0 + x * x + y * y).sqrt());
+        (a(e(c + 1), e(r + 1)) - a(e(c), e(r + 1)) - a(e(c + 1), e(r)) + a(e(c), e(r))).abs()
+    };
+    let truth = Environment {
+        width: w,
+        height: h,
+        pixels: texel_of
+            .iter()
+            .map(|&(f, c, r)| {
+                let k = (omega(c, r) / coverage[(f * n + r) * n + c]) as f32;
+                cube.texel(f, c, r).map(|v| v * k)
+            })
+            .collect(),
+    };
+    let bake = |opts: &Options| bake::bake_loaded(&loaded, opts).unwrap();
+    // `high` is not held here: the filters read the lat-long made from the cube, whose
+    // per-texel energy scale leaves a floor of ~0.34 % (level 1, r = 0.33, against an
+    // estimate of 0.06 %) above its 0.3 %; the README says so. draft and default hold.
+    check_against(
+        "sunrise as a 64 px strip",
+        &bake,
+        &truth,
+        (64, 96),
+        Options::default(),
+        &[Quality::Draft, Quality::Default],
+    );
 }
