@@ -16,8 +16,9 @@ fn check(name: &str) {
     let picks = pick_texels(irr.size, 512, 3);
     let err = compare(&irr, &src, &picks, |d| src.irradiance(d));
     eprintln!("{name}: irradiance rel RMSE {:.4}%", 100.0 * err.rel_rmse);
+    // Measured at most 0.135 % (interior; sunrise and studio 0.04 %): the bound is 2x that.
     assert!(
-        err.rel_rmse <= 0.01,
+        err.rel_rmse <= 0.0027,
         "{name}: irradiance rel RMSE {}",
         err.rel_rmse
     );
@@ -57,18 +58,20 @@ fn check(name: &str) {
         }
     }
     let sh = baked.sh9.unwrap();
+    let mut worst = 0.0f64;
     for c in 0..3 {
-        let l0 = want[0][c].abs();
         for i in 0..9 {
-            let d = (sh.radiance[i][c] - want[i][c]).abs();
-            assert!(
-                d <= 0.005 * l0,
-                "{name} L{i}[{c}]: {} vs {}",
-                sh.radiance[i][c],
-                want[i][c]
-            );
+            worst = worst.max((sh.radiance[i][c] - want[i][c]).abs() / want[0][c].abs());
         }
     }
+    eprintln!("{name}: SH9 off the midpoint projection by {worst:.2e} of L0 at most");
+    // The bake integrates each pixel's basis exactly, the midpoint rule only to second order
+    // in the pixel's size: measured at most 1.3e-5 of L0 over the fixtures (with a 5 % basis
+    // constant mistyped it would be 5e-2); the bound is 2x.
+    assert!(
+        worst <= 2.6e-5,
+        "{name}: SH9 {worst:.2e} of L0 off the midpoint projection"
+    );
 }
 
 #[test]

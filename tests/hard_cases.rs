@@ -75,8 +75,14 @@ fn check_sun(radiance: f32, px: f64) -> Vec<f64> {
         let m = c.mean();
         for ch in 0..3 {
             let e = m[ch] / src_mean[ch];
+            eprintln!(
+                "sun {radiance}: r {:.2} channel {ch}: level mean / source mean - 1 = {:+.2e}",
+                level.roughness,
+                e - 1.0
+            );
+            // Measured at most 5.6e-4 (1e5 and 1e6 suns, every level): the bound is 2x.
             assert!(
-                (e - 1.0).abs() < 0.01,
+                (e - 1.0).abs() < 1.2e-3,
                 "sun {radiance}: r {} mean ratio {e}",
                 level.roughness
             );

@@ -6,7 +6,7 @@ use iblbake::{bake, Options, Products};
 use std::f64::consts::PI;
 
 #[test]
-fn sheen_levels_match_brute_force_on_interior_within_two_percent() {
+fn sheen_levels_above_r_0_match_brute_force_on_interior_within_twice_what_was_measured() {
     let env = load_fixture("interior.exr");
     let src = Source::from_env(&env);
     let opts = Options {
@@ -38,7 +38,14 @@ fn sheen_levels_match_brute_force_on_interior_within_two_percent() {
             100.0 * err.rel_rmse,
             100.0 * reports[k].estimated_rel_rmse
         );
-        assert!(err.rel_rmse <= 0.02, "level {k}: rel RMSE {}", err.rel_rmse);
+        // Measured 0.69 % (r = 1/3), 0.33 % and 0.21 %: the bound is 2x the worst. (r = 0 is
+        // not compared: this brute force has no answer for a ring thinner than a pixel, and
+        // docs/plans.md states the 2.4 % floor the bake and --quality reference leave there.)
+        assert!(
+            err.rel_rmse <= 0.013,
+            "level {k}: rel RMSE {}",
+            err.rel_rmse
+        );
     }
 }
 

@@ -18,9 +18,10 @@ fn check_fixture(name: &str) {
         let mean = cube.mean();
         let energy: Vec<f64> = (0..3).map(|c| mean[c] / src_mean[c]).collect();
         if level.size >= 8 {
+            // The README's measured 0.15 % (worst of the fixtures); the bound is 2x.
             for e in &energy {
                 assert!(
-                    (e - 1.0).abs() < 0.01,
+                    (e - 1.0).abs() < 0.003,
                     "{name} level {k}: mean ratio {energy:?}"
                 );
             }
