@@ -731,7 +731,8 @@ pub fn bake_loaded(loaded: &crate::input::Loaded, opts: &Options) -> Result<Bake
 /// [`bake`] on the current pool, with the BRDF LUT already made where `lut` holds it (from
 /// [`lut_product`], which needs no environment and so can run while the input is read).
 /// `cube` is the input's own cube when it was one (`env` its lat-long): the skybox is then
-/// resampled from its texels, unless the bake turns the environment or removes its sun.
+/// resampled from its texels, unless the bake turns the environment by other than whole
+/// quarter turns or removes its sun.
 pub(crate) fn bake_in_pool(
     env: &Environment,
     cube: Option<&Cube>,
@@ -741,9 +742,15 @@ pub(crate) fn bake_in_pool(
     let t = Instant::now();
     crate::interrupt::check()?;
     let prepared = prepare(env, opts)?;
-    let untouched = prepared.rotate_deg == 0.0 && !prepared.sun.as_ref().is_some_and(|s| s.removed);
-    let cube = match cube.filter(|_| untouched) {
-        Some(c) => Some(exposed_cube(c, opts)?),
+    // A turn by whole quarter turns permutes the cube's texels exactly; any other turn, or a
+    // removed sun, leaves only the turned or filled lat-long to resample.
+    let quarters = prepared.rotate_deg / 90.0;
+    let exact = quarters == quarters.round() && !prepared.sun.as_ref().is_some_and(|s| s.removed);
+    let cube = match cube.filter(|_| exact) {
+        Some(c) => Some(crate::input::rotate::yaw_cube(
+            &exposed_cube(c, opts)?,
+            quarters as i64,
+        )),
         None => None,
     };
     let prepare_ms = ms(t);

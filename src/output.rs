@@ -321,7 +321,7 @@ pub fn run(input_path: &Path, out_dir: &Path, opts: &Options, force: bool) -> Re
         loaded.report.layout += if baked.skybox_from_cube {
             "; the skybox resampled from the cube's own texels (exact overlaps)"
         } else {
-            "; the skybox from the lat-long (the bake turned it or removed its sun)"
+            "; the skybox from the lat-long (the bake turned it by other than whole quarter turns, or removed its sun)"
         };
     }
     write(input_path, &loaded, &baked, out_dir, opts, key)

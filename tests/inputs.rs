@@ -508,18 +508,53 @@ fn rebaking_a_bakes_own_skybox_reproduces_it_texel_for_texel() {
 }
 
 #[test]
-fn a_turned_cube_input_says_its_skybox_came_from_the_lat_long() {
+fn a_cube_input_turned_by_quarter_turns_permutes_its_texels_and_any_other_turn_says_so() {
+    // Every texel different, so a texel moved to the wrong place shows.
+    let n = 16;
+    let c = Cube::from_fn(n, |f, x, y| {
+        let v = (1 + f * 1000 + y * 31 + x) as f32;
+        [v, 0.5 * v, 2.0 * v]
+    });
     let dir = tempfile::tempdir().unwrap();
-    let inputs = write_every_layout(dir.path(), "turned", &Cube::filled(16, [1.0; 3]));
-    let o = Options {
-        products: Products::SKYBOX,
-        size: 16,
-        rotate_deg: 30.0,
-        ..Options::default()
+    let inputs = write_every_layout(dir.path(), "turned", &c);
+    let bake = |deg: f64| {
+        let o = Options {
+            products: Products::SKYBOX,
+            size: n,
+            rotate_deg: deg,
+            ..Options::default()
+        };
+        let out = dir.path().join(format!("out{deg}"));
+        iblbake::output::run(&inputs[2], &out, &o, true).unwrap();
+        let sky = iblbake::input::load(&out.join("skybox.ktx2"), iblbake::NonFinitePolicy::Refuse)
+            .unwrap()
+            .cube
+            .unwrap();
+        (sky, std::fs::read_to_string(out.join("bake.json")).unwrap())
     };
-    let out = dir.path().join("out");
-    iblbake::output::run(&inputs[0], &out, &o, true).unwrap();
-    let manifest = std::fs::read_to_string(out.join("bake.json")).unwrap();
+    let (plain, _) = bake(0.0);
+    // --rotate D moves a feature at azimuth atan2(z, x) to that minus D: the output at s reads
+    // the input at s's azimuth plus D (the tests' own rotation and cube mapping).
+    for deg in [90.0f64, 180.0, -90.0] {
+        let (turned, manifest) = bake(deg);
+        assert!(manifest.contains("cube's own texels"), "{deg}: {manifest}");
+        let (sn, cs) = deg.to_radians().sin_cos();
+        for f in 0..6 {
+            for row in 0..n {
+                for col in 0..n {
+                    let [x, y, z] = common::cube_dir(f, n, col, row);
+                    let from = [x * cs - z * sn, y, x * sn + z * cs];
+                    let (g, c2, r2) = common::cube_texel(n, from);
+                    assert_eq!(
+                        turned.texel(f, col, row),
+                        plain.texel(g, c2, r2),
+                        "--rotate {deg}: texel ({f}, {col}, {row})"
+                    );
+                }
+            }
+        }
+    }
+    let (_, manifest) = bake(30.0);
     assert!(manifest.contains("skybox from the lat-long"), "{manifest}");
 }
 

@@ -53,6 +53,21 @@ pub fn yaw_dir(d: glam::DVec3, degrees: f64) -> glam::DVec3 {
     glam::DVec3::new(d.x * c + d.z * s, d.y, -d.x * s + d.z * c)
 }
 
+/// The cube turned by `quarters` quarter turns about +Y (right-hand rule, as [`yaw`] turns a
+/// lat-long): a permutation of its texels, so nothing is resampled.
+pub fn yaw_cube(c: &crate::cube::Cube, quarters: i64) -> crate::cube::Cube {
+    use glam::Vec3;
+    // Each output direction reads the input where the turn came from (`yaw_dir` by minus the
+    // angle), written as the exact signed permutation of the axes.
+    let from: fn(Vec3) -> Vec3 = match quarters.rem_euclid(4) {
+        0 => return c.clone(),
+        1 => |s: Vec3| Vec3::new(-s.z, s.y, s.x),
+        2 => |s: Vec3| Vec3::new(-s.x, s.y, -s.z),
+        _ => |s: Vec3| Vec3::new(s.z, s.y, -s.x),
+    };
+    c.reoriented(from)
+}
+
 /// `a` over `1 - t` of the output pixel, `b` over `t`.
 fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
     std::array::from_fn(|i| ((1.0 - t) * a[i] as f64 + t * b[i] as f64) as f32)

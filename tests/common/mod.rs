@@ -305,3 +305,29 @@ pub fn skip(test: &str, why: &str) {
         let _ = f.write_all(line.as_bytes());
     }
 }
+
+/// The texel of a cube `n` wide that direction `d` falls in, by the tests' own inverse of
+/// CONVENTIONS.md's face table (the major axis, then the face coordinates).
+pub fn cube_texel(n: usize, d: V3) -> (usize, usize, usize) {
+    let [x, y, z] = d;
+    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+    let (face, sc, tc) = if ax >= ay && ax >= az {
+        if x > 0.0 {
+            (0, -z / ax, -y / ax)
+        } else {
+            (1, z / ax, -y / ax)
+        }
+    } else if ay >= az {
+        if y > 0.0 {
+            (2, x / ay, z / ay)
+        } else {
+            (3, x / ay, -z / ay)
+        }
+    } else if z > 0.0 {
+        (4, x / az, -y / az)
+    } else {
+        (5, -x / az, -y / az)
+    };
+    let t = |c: f64| (((c + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
+    (face, t(sc), t(tc))
+}

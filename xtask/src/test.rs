@@ -43,7 +43,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let t = std::time::Instant::now();
     step("tests", &["test", "--release", "--workspace"])?;
     let mut ran = vec![format!(
-        "fmt, clippy, cargo test --release --workspace ({:.0} s)",
+        "fmt, clippy; cargo test --release --workspace ({:.0} s)",
         t.elapsed().as_secs_f64()
     )];
     let mut skipped: Vec<String> = std::fs::read_to_string(&skip_log)
