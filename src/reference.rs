@@ -90,6 +90,23 @@ impl Cells {
 
     /// The specular integral at `d` for perceptual roughness `r`.
     pub fn specular_at(&self, d: DVec3, r: f64) -> DVec3 {
+        let pixel = PI / self.height as f64;
+        let alpha = (r * r).max(1e-4);
+        let split = ((32.0 * pixel / alpha).ceil() as usize).clamp(1, 8);
+        self.specular_refined(d, r, split, 6.0 * alpha + 4.0 * pixel)
+    }
+
+    /// [`Cells::specular_at`] refined twice as far and at least twice as finely: `16 x 16`
+    /// sub-cells a pixel within `12 alpha + 8` pixels of `d` (what its own convergence is
+    /// measured against).
+    pub fn specular_at_finer(&self, d: DVec3, r: f64) -> DVec3 {
+        let pixel = PI / self.height as f64;
+        let alpha = (r * r).max(1e-4);
+        self.specular_refined(d, r, 16, 12.0 * alpha + 8.0 * pixel)
+    }
+
+    /// The specular integral with pixels within `radius` of `d` split into `split x split`.
+    fn specular_refined(&self, d: DVec3, r: f64, split: usize, radius: f64) -> DVec3 {
         let a2 = (r * r).powi(2).max(1e-8);
         let kernel = move |c: f64| {
             if c <= 0.0 {
@@ -98,10 +115,7 @@ impl Cells {
             let t = 0.5 * (1.0 - c) + 0.5 * (1.0 + c) * a2;
             a2 / (PI * t * t) * c
         };
-        let pixel = PI / self.height as f64;
-        let alpha = (r * r).max(1e-4);
-        let split = ((32.0 * pixel / alpha).ceil() as usize).clamp(1, 8);
-        let cos_refine = (6.0 * alpha + 4.0 * pixel).min(PI).cos();
+        let cos_refine = radius.min(PI).cos();
         self.convolve(d, kernel, move |c| c > cos_refine, split)
     }
 

@@ -118,3 +118,37 @@ fn library_reference_mode_agrees_with_the_tests_own_brute_force() {
         }
     }
 }
+
+#[test]
+fn the_library_reference_converges_refined_twice_as_far_and_as_finely() {
+    // The reference (`--quality reference`, and the truth of `cargo xtask accuracy`) refines
+    // pixels near the lobe over at most 8 x 8 sub-cells within 6 alpha + 4 pixels. Refined to
+    // 16 x 16 within 12 alpha + 8 pixels it must not move: what it leaves out is below 1e-4.
+    use rayon::prelude::*;
+    let env = load_fixture("sunrise.exr");
+    let cells = iblbake::reference::Cells::new(&env);
+    let dirs: Vec<glam::DVec3> = (0..8)
+        .map(|i| {
+            let y = 0.9 - 0.25 * i as f64;
+            let phi = 2.399963 * i as f64;
+            let r = (1.0 - y * y).sqrt();
+            glam::DVec3::new(r * phi.cos(), y, r * phi.sin())
+        })
+        .collect();
+    // (From r = 0.7 up, 12 alpha covers the sphere: every pixel is split 256 ways, and the
+    // wide lobes are where refinement matters least; they are left out for time.)
+    for r in [0.1f64, 0.2, 0.4] {
+        let worst = dirs
+            .par_iter()
+            .map(|&d| {
+                let (a, b) = (cells.specular_at(d, r), cells.specular_at_finer(d, r));
+                ((a - b).abs() / b.abs().max(glam::DVec3::splat(1e-12))).max_element()
+            })
+            .reduce(|| 0.0, f64::max);
+        eprintln!("reference at r {r}: refined further moves it by {worst:.2e} at most");
+        assert!(
+            worst <= 1e-4,
+            "r {r}: the reference moves by {worst:.2e} when refined"
+        );
+    }
+}
