@@ -122,7 +122,8 @@ fn a_band_2_sky_irradiates_with_the_quarter_factor_in_closed_form() {
     for f in 0..6 {
         for row in 0..irr.size {
             for col in 0..irr.size {
-                let n = iblbake::cube::texel_dir(f, irr.size, col, row).as_dvec3();
+                let [x, y, z] = cube_dir(f, irr.size, col, row);
+                let n = glam::DVec3::new(x, y, z);
                 for g in irr.texel(f, col, row) {
                     worst_cube = worst_cube.max((g as f64 - e(n)).abs() / e(n));
                 }

@@ -2,26 +2,26 @@
 //! and `--max-error` reaching its target.
 
 mod common;
-use common::load_fixture;
+use common::{load_fixture, Source};
 use iblbake::metrics::{compare_texels, texel_subset};
-use iblbake::reference::Cells;
 use iblbake::{bake, cube, Options, Products};
 
-/// The reference values on a seeded subset of the texels of a level `n` wide.
-fn reference_subset(cells: &Cells, n: usize, r: f32, seed: u64) -> (Vec<usize>, Vec<[f64; 3]>) {
+/// The tests' own brute force (common::Source, its own cube mapping) on a seeded subset of
+/// the texels of a level `n` wide.
+fn reference_subset(cells: &Source, n: usize, r: f32, seed: u64) -> (Vec<usize>, Vec<[f64; 3]>) {
     use rayon::prelude::*;
     let idx = texel_subset(n, 384, seed);
     let refs = idx
         .par_iter()
         .map(|&i| {
-            let d = cube::texel_dir(i / (n * n), n, i % n, (i / n) % n).as_dvec3();
-            cells.specular_at(d, r as f64).to_array()
+            let d = common::cube_dir(i / (n * n), n, i % n, (i / n) % n);
+            cells.specular(d, r as f64)
         })
         .collect();
     (idx, refs)
 }
 
-fn true_error(cells: &Cells, c: &cube::Cube, r: f32, seed: u64) -> f64 {
+fn true_error(cells: &Source, c: &cube::Cube, r: f32, seed: u64) -> f64 {
     let (idx, refs) = reference_subset(cells, c.size, r, seed);
     compare_texels(c, &idx, &refs).rel_rmse
 }
@@ -41,7 +41,7 @@ fn error_estimate_is_at_least_half_the_truth_and_at_most_twice_the_larger_of_it_
 ) {
     for name in ["sunrise.exr", "interior.exr"] {
         let env = load_fixture(name);
-        let cells = Cells::new(&env);
+        let cells = Source::from_env(&env);
         for size in [64usize, 256] {
             let plan = Options {
                 size,
@@ -106,7 +106,7 @@ fn error_estimate_is_at_least_half_the_truth_and_at_most_twice_the_larger_of_it_
 fn max_error_half_a_percent_holds_against_the_reference_on_every_fixture() {
     for name in ["sunrise.exr", "interior.exr", "studio.exr"] {
         let env = load_fixture(name);
-        let cells = Cells::new(&env);
+        let cells = Source::from_env(&env);
         let opts = Options {
             products: Products::SPECULAR,
             size: 64,
