@@ -70,15 +70,55 @@ fn big_window(w: usize, h: usize) -> Environment {
 
 /// Bakes `env` at each preset and checks every level at r >= 0.2 against the brute force
 /// (computed once per level, on 192 texels).
+/// What a bake is held to: a preset's target, or `--max-error`.
+#[derive(Clone, Copy, Debug)]
+enum Target {
+    Preset(Quality),
+    MaxError(f64),
+}
+
+impl Target {
+    /// `o` baked to this target.
+    fn apply(self, o: Options) -> Options {
+        match self {
+            Target::Preset(quality) => Options { quality, ..o },
+            Target::MaxError(e) => Options {
+                max_error: Some(e),
+                ..o
+            },
+        }
+    }
+
+    /// The relative RMSE every level must stay within.
+    fn bound(self) -> f64 {
+        match self {
+            Target::Preset(q) => q.target().unwrap(),
+            Target::MaxError(e) => e,
+        }
+    }
+}
+
 /// Every preset.
-const ALL: [Quality; 3] = [Quality::Draft, Quality::Default, Quality::High];
+const ALL: [Target; 3] = [
+    Target::Preset(Quality::Draft),
+    Target::Preset(Quality::Default),
+    Target::Preset(Quality::High),
+];
+
+/// Every preset and `--max-error 0.005`.
+const ALL_AND_MAX_ERROR: [Target; 4] = [
+    Target::Preset(Quality::Draft),
+    Target::Preset(Quality::Default),
+    Target::Preset(Quality::High),
+    Target::MaxError(0.005),
+];
 
 fn check(name: &str, env: &Environment, size: usize) {
     let bake = |opts: &Options| bake::bake(env, opts).unwrap();
     check_against(name, &bake, env, (size, 192), Options::default(), &ALL);
 }
 
-/// Each of `presets`' bakes (by `bake`, of `base` with the preset and `size`) against the
+/// Each of `presets`' bakes (by `bake`, of `base` with the target and `size`) against the
 /// brute force over `truth`, on `picks` texels a level.
 fn check_against(
     name: &str,
@@ -86,18 +126,17 @@ fn check_against(
     truth: &Environment,
     (size, picks): (usize, usize),
     base: Options,
-    presets: &[Quality],
+    presets: &[Target],
 ) {
     let src = Source::from_env(truth);
     let bakes: Vec<_> = presets
         .iter()
-        .map(|&quality| {
-            bake(&Options {
+        .map(|&t| {
+            bake(&t.apply(Options {
                 products: Products::SPECULAR,
                 size,
-                quality,
                 ..base.clone()
-            })
+            }))
         })
         .collect();
     let (plan, _) = bakes[0].specular.as_ref().unwrap();
@@ -117,7 +156,7 @@ fn check_against(
         };
         for (q, b) in presets.iter().zip(&bakes) {
             let (plan, chain) = b.specular.as_ref().unwrap();
-            let target = q.target().unwrap();
+            let target = q.bound();
             let err = compare_texels(&chain[k], &idx, &refs).rel_rmse;
             let est = b.specular_reports[k].estimated_rel_rmse;
             eprintln!(
@@ -229,7 +268,7 @@ fn presets_hold_their_error_targets_on_a_4k_input_through_the_splat() {
         &env,
         (256, 32),
         Options::default(),
-        &ALL,
+        &ALL_AND_MAX_ERROR,
     );
 }
 
@@ -253,7 +292,7 @@ fn presets_hold_their_error_targets_with_the_sun_extracted() {
         &filled,
         (256, 96),
         base,
-        &ALL,
+        &ALL_AND_MAX_ERROR,
     );
 }
 
@@ -342,6 +381,10 @@ fn presets_hold_their_error_targets_on_a_cube_input() {
         &truth,
         (64, 96),
         Options::default(),
-        &[Quality::Draft, Quality::Default],
+        &[
+            Target::Preset(Quality::Draft),
+            Target::Preset(Quality::Default),
+            Target::MaxError(0.005),
+        ],
     );
 }
