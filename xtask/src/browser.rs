@@ -11,10 +11,12 @@ use std::path::Path;
 use std::process::Command;
 
 /// Largest mean difference per sphere, in 8-bit sRGB levels (half-float textures in both;
-/// the GPU's bilinear weights and transcendental functions round differently).
-const MEAN_LEVELS: f64 = 2.0;
-/// Largest share of a sphere's pixels more than 8 levels apart.
-const FAR_SHARE: f64 = 0.02;
+/// the GPU's bilinear weights and transcendental functions round differently). Measured
+/// 0.002 to 0.005 levels across runs (SwiftShader, 44 spheres): the bound is 2x the largest.
+const MEAN_LEVELS: f64 = 0.01;
+/// Largest share of a sphere's pixels more than 8 levels apart: none were measured; 0.2 %
+/// allows a few pixels of a sphere (a silhouette pixel whose centre falls the other way).
+const FAR_SHARE: f64 = 0.002;
 
 fn chromium() -> Option<String> {
     for c in ["chromium", "chromium-browser"] {
@@ -159,7 +161,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         }
     }
     println!(
-        "browser: {exe} (SwiftShader WebGL2) loaded the viewer with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.0} %)",
+        "browser: {exe} (SwiftShader WebGL2) loaded the viewer with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.1} %)",
         100.0 * worst_far,
         100.0 * FAR_SHARE
     );
