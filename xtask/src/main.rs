@@ -41,7 +41,7 @@ fn main() {
         Some("browser") => browser::run(&args[1..]),
         Some("sheets") => sheets::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden | fuzz [--seconds N] [--targets a,b]>"
+            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };
