@@ -5,7 +5,7 @@
 
 use crate::brdf::Lobe;
 use crate::bright::{self, BrightSet};
-use crate::cube::{Cube, SeamlessChain};
+use crate::cube::{Cube, Rgb, SeamlessChain};
 use crate::error::{Error, Result};
 use crate::input::{Environment, NonFinitePolicy};
 use crate::products::{irradiance, lut, sh9, skybox, specular};
@@ -655,31 +655,22 @@ pub fn prepare(env: &Environment, opts: &Options) -> Result<Prepared> {
             Err(reason) => return Err(no_sun(reason)),
         },
     };
-    let exposed = (opts.exposure_ev != 0.0).then(|| {
-        let k = 2f64.powf(opts.exposure_ev) as f32;
-        Environment {
+    let exposed = match exposed(&env.pixels, opts) {
+        Ok(pixels) => pixels.map(|pixels| Environment {
             width: env.width,
             height: env.height,
-            pixels: env.pixels.iter().map(|p| p.map(|v| v * k)).collect(),
-        }
-    });
-    if let Some(e) = &exposed {
-        // Scaled up, a value may pass what the products integrate without overflow.
-        let limit = crate::limits::MAX_INPUT_VALUE;
-        if let Some(i) = e
-            .pixels
-            .iter()
-            .position(|p| p.iter().any(|&v| v.is_nan() || v > limit))
-        {
+            pixels,
+        }),
+        Err((i, value)) => {
             return Err(Error::Option(format!(
-                "--exposure {} lifts pixel (col {}, row {}) to {:e}, above {limit:e}, the most iblbake integrates without overflow",
+                "--exposure {} lifts pixel (col {}, row {}) to {value:e}, above {:e}, the most iblbake integrates without overflow",
                 opts.exposure_ev,
-                i % e.width,
-                i / e.width,
-                e.pixels[i].iter().fold(0f32, |a, &b| a.max(b))
-            )));
+                i % env.width,
+                i / env.width,
+                crate::limits::MAX_INPUT_VALUE
+            )))
         }
-    }
+    };
     let rotated =
         crate::input::rotate::yaw(exposed.as_ref().unwrap_or(env), rotate_deg).or(exposed);
     let base = rotated.as_ref().unwrap_or(env);
@@ -747,20 +738,12 @@ pub(crate) fn bake_in_pool(
     let quarters = prepared.rotate_deg / 90.0;
     let exact = quarters == quarters.round() && !prepared.sun.as_ref().is_some_and(|s| s.removed);
     let cube = match cube.filter(|_| exact) {
-        Some(c) => Some(crate::input::rotate::yaw_cube(
-            &exposed_cube(c, opts)?,
-            quarters as i64,
-        )),
+        Some(c) => Some(prepared_cube(c, opts, quarters as i64)?),
         None => None,
     };
     let prepare_ms = ms(t);
     crate::interrupt::check()?;
-    let mut baked = bake_inner(
-        prepared.env.as_ref().unwrap_or(env),
-        cube.as_ref(),
-        opts,
-        lut,
-    )?;
+    let mut baked = bake_inner(prepared.env.as_ref().unwrap_or(env), cube, opts, lut)?;
     crate::interrupt::check()?;
     baked.timings.prepare_ms = prepare_ms;
     baked.timings.bake_ms = ms(t);
@@ -770,31 +753,49 @@ pub(crate) fn bake_in_pool(
     Ok(baked)
 }
 
-/// A cube input scaled by `--exposure`, refused where that lifts a texel past what iblbake
-/// integrates without overflow (as [`prepare`] refuses it for the lat-long).
-fn exposed_cube(c: &Cube, opts: &Options) -> Result<Cube> {
+/// `pixels` scaled by `--exposure` (`None` at 0 EV), or the index of the first value the scale
+/// lifts past what iblbake integrates without overflow, with that pixel's largest value.
+fn exposed(pixels: &[Rgb], opts: &Options) -> std::result::Result<Option<Vec<Rgb>>, (usize, f32)> {
     if opts.exposure_ev == 0.0 {
-        return Ok(c.clone());
+        return Ok(None);
     }
     let k = 2f64.powf(opts.exposure_ev) as f32;
     let limit = crate::limits::MAX_INPUT_VALUE;
-    let data: Vec<_> = c.data.iter().map(|p| p.map(|v| v * k)).collect();
-    if let Some(p) = data
+    let scaled: Vec<Rgb> = pixels.iter().map(|p| p.map(|v| v * k)).collect();
+    match scaled
         .iter()
-        .find(|p| p.iter().any(|&v| v.is_nan() || v > limit))
+        .position(|p| p.iter().any(|&v| v.is_nan() || v > limit))
     {
-        return Err(Error::Option(format!(
-            "--exposure {} lifts a texel of the input cube to {:e}, above {limit:e}, the most iblbake integrates without overflow",
-            opts.exposure_ev,
-            p.iter().fold(0f32, |a, &b| a.max(b))
-        )));
+        Some(i) => Err((i, scaled[i].iter().fold(0f32, |a, &b| a.max(b)))),
+        None => Ok(Some(scaled)),
     }
-    Ok(Cube { size: c.size, data })
+}
+
+/// The cube input as the bake reads it: scaled by `--exposure` (refused as [`prepare`]
+/// refuses the lat-long where that overflows) and turned by `quarters` quarter turns.
+fn prepared_cube(c: &Cube, opts: &Options, quarters: i64) -> Result<Cube> {
+    let scaled = match exposed(&c.data, opts) {
+        Ok(None) => None,
+        Ok(Some(data)) => Some(Cube { size: c.size, data }),
+        Err((_, value)) => {
+            return Err(Error::Option(format!(
+                "--exposure {} lifts a texel of the input cube to {value:e}, above {:e}, the most iblbake integrates without overflow",
+                opts.exposure_ev,
+                crate::limits::MAX_INPUT_VALUE
+            )))
+        }
+    };
+    let turned = |c: &Cube| crate::input::rotate::yaw_cube(c, quarters);
+    Ok(match scaled {
+        Some(s) if quarters.rem_euclid(4) == 0 => s,
+        Some(s) => turned(&s),
+        None => turned(c),
+    })
 }
 
 fn bake_inner(
     env: &Environment,
-    cube: Option<&Cube>,
+    cube: Option<Cube>,
     opts: &Options,
     lut: Option<MadeLut>,
 ) -> Result<Baked> {
@@ -919,11 +920,12 @@ fn filter_chain(
 
 fn bake_fast(
     env: &Environment,
-    cube: Option<&Cube>,
+    cube: Option<Cube>,
     opts: &Options,
     lut: Option<MadeLut>,
 ) -> Result<Baked> {
     let p = opts.products_to_bake();
+    let skybox_from_cube = cube.is_some();
     // SH9 and the LUT need neither the cube nor each other: they run beside the cube's
     // products, which keeps both cores busy through the serial parts of either.
     let (cubes, ((sh, sh9_ms), (lut_out, lut_ms))) = rayon::join(
@@ -968,7 +970,7 @@ fn bake_fast(
         sun: None,
         sun_not_found: None,
         rotate_deg: 0.0,
-        skybox_from_cube: cube.is_some(),
+        skybox_from_cube,
         timings,
     })
 }
@@ -995,7 +997,7 @@ struct CubeProducts {
 /// whose bright set they add exactly.
 fn cube_products(
     env: &Environment,
-    cube: Option<&Cube>,
+    cube: Option<Cube>,
     opts: &Options,
     p: Products,
 ) -> CubeProducts {
@@ -1023,6 +1025,7 @@ fn cube_products(
         let size = src_size.max(opts.size);
         let r = skybox::resample(env, &bright, size);
         let sky = match cube {
+            Some(c) if c.size == size => c,
             Some(c) => c.resampled(size),
             None => r.skybox,
         };

@@ -16,36 +16,51 @@ use std::collections::BTreeMap;
 const REL: f64 = 1e-6;
 const ABS: f64 = 1e-9;
 
-fn expected(stem: &str) -> BTreeMap<String, ImageStats> {
-    let path = fixture("expected").join(format!("{stem}.json"));
+/// A golden file of `fixtures/expected/`, parsed.
+fn read_expected<T: serde::de::DeserializeOwned>(file: &str) -> T {
+    let path = fixture("expected").join(file);
     serde_json::from_slice(
         &std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
     )
     .unwrap()
 }
 
-/// Statistics of every EXR a default bake writes, computed from the in-memory products
-/// after `tamper` (which a broken writer would be).
-fn fresh(name: &str, tamper: impl Fn(&mut bake::Baked)) -> BTreeMap<String, ImageStats> {
-    fresh_with(name, &Options::default(), tamper)
+fn expected(stem: &str) -> BTreeMap<String, ImageStats> {
+    read_expected(&format!("{stem}.json"))
 }
 
-/// [`fresh`] with `opts`: the products baked are whatever `opts` asks for.
-fn fresh_with(
+fn expected_regions(stem: &str) -> BTreeMap<String, Vec<Vec<f64>>> {
+    read_expected(&format!("{stem}.regions.json"))
+}
+
+/// One EXR a bake writes, laid out as the writer lays it: `width x height` pixels of
+/// interleaved `channels` (a cube level is `N x 6N`, faces stacked).
+struct Image {
+    width: usize,
+    height: usize,
+    channels: &'static [&'static str],
+    values: Vec<f32>,
+}
+
+/// Every EXR a bake of fixture `name` with `opts` writes, made from the in-memory products
+/// after `tamper` (which a broken writer would be).
+fn images(
     name: &str,
     opts: &Options,
     tamper: impl Fn(&mut bake::Baked),
-) -> BTreeMap<String, ImageStats> {
+) -> BTreeMap<String, Image> {
     let env = input::load(&fixture(name), Default::default()).unwrap().env;
     let mut b = bake::bake(&env, opts).unwrap();
     tamper(&mut b);
     let mut out = BTreeMap::new();
     let mut add = |file: String, c: &iblbake::cube::Cube| {
-        let flat: Vec<f32> = c.data.iter().flatten().copied().collect();
-        out.insert(
-            file.clone(),
-            of_values(&file, c.size, 6 * c.size, &["R", "G", "B"], &flat),
-        );
+        let image = Image {
+            width: c.size,
+            height: 6 * c.size,
+            channels: &["R", "G", "B"],
+            values: c.data.iter().flatten().copied().collect(),
+        };
+        out.insert(file, image);
     };
     for (k, c) in b.skybox.iter().flatten().enumerate() {
         add(format!("skybox_mip{k}.exr"), c);
@@ -60,7 +75,7 @@ fn fresh_with(
         add("irradiance.exr".into(), c);
     }
     if let Some(lut) = b.lut {
-        let (flat, channels): (Vec<f32>, &[&str]) = match &lut.sheen {
+        let (values, channels): (Vec<f32>, &[&str]) = match &lut.sheen {
             None => (lut.data.iter().flatten().copied().collect(), &["R", "G"]),
             Some(e) => (
                 lut.data
@@ -71,104 +86,88 @@ fn fresh_with(
                 &["R", "G", "B"],
             ),
         };
-        out.insert(
-            "brdf_lut.exr".into(),
-            of_values("brdf_lut.exr", lut.width, lut.height, channels, &flat),
-        );
+        let image = Image {
+            width: lut.width,
+            height: lut.height,
+            channels,
+            values,
+        };
+        out.insert("brdf_lut.exr".into(), image);
     }
     out
+}
+
+/// The statistics of each image, as OpenImageIO measures them.
+fn stats(images: &BTreeMap<String, Image>) -> BTreeMap<String, ImageStats> {
+    images
+        .iter()
+        .map(|(file, i)| {
+            let s = of_values(file, i.width, i.height, i.channels, &i.values);
+            (file.clone(), s)
+        })
+        .collect()
+}
+
+/// Statistics of every EXR a default bake of `name` writes, after `tamper`.
+fn fresh(name: &str, tamper: impl Fn(&mut bake::Baked)) -> BTreeMap<String, ImageStats> {
+    fresh_with(name, &Options::default(), tamper)
+}
+
+/// [`fresh`] with `opts`: the products baked are whatever `opts` asks for.
+fn fresh_with(
+    name: &str,
+    opts: &Options,
+    tamper: impl Fn(&mut bake::Baked),
+) -> BTreeMap<String, ImageStats> {
+    stats(&images(name, opts, tamper))
 }
 
 /// Tiles per side of a face (or of the LUT) in the region means.
 const TILES: usize = 4;
 
-/// Means per channel of `width x height` values cut into `tx x ty` tiles (row-major), where
-/// `value(x, y, channel)` reads one. A cube level (`N x 6N`, faces stacked) takes
-/// `T x 6T` tiles so that each face holds `T x T` of them.
-fn tile_means(
-    (width, height): (usize, usize),
-    (tx, ty): (usize, usize),
-    channels: usize,
-    value: impl Fn(usize, usize, usize) -> f64,
-) -> Vec<Vec<f64>> {
-    let mut out = Vec::new();
-    for j in 0..ty {
-        for i in 0..tx {
-            let (x0, x1) = (i * width / tx, (i + 1) * width / tx);
-            let (y0, y1) = (j * height / ty, (j + 1) * height / ty);
-            let n = ((x1 - x0) * (y1 - y0)) as f64;
-            out.push(
-                (0..channels)
-                    .map(|c| {
-                        let mut s = 0.0;
-                        for y in y0..y1 {
-                            for x in x0..x1 {
-                                s += value(x, y, c);
-                            }
+/// Means per channel of each image cut into tiles (row-major): `T x 6T` for a cube level, so
+/// that each face holds `T x T` of them (`T = min(4, N)`), `4 x 4` for the LUT.
+fn regions(images: &BTreeMap<String, Image>) -> BTreeMap<String, Vec<Vec<f64>>> {
+    let tile_means = |i: &Image| {
+        let (w, h, nc) = (i.width, i.height, i.channels.len());
+        let (tx, ty) = if h == 6 * w {
+            (TILES.min(w), 6 * TILES.min(w))
+        } else {
+            (TILES, TILES)
+        };
+        let mut out = Vec::new();
+        for j in 0..ty {
+            for t in 0..tx {
+                let (x0, x1) = (t * w / tx, (t + 1) * w / tx);
+                let (y0, y1) = (j * h / ty, (j + 1) * h / ty);
+                let n = ((x1 - x0) * (y1 - y0)) as f64;
+                let mean = |c: usize| {
+                    let mut s = 0.0;
+                    for y in y0..y1 {
+                        for x in x0..x1 {
+                            s += i.values[(y * w + x) * nc + c] as f64;
                         }
-                        s / n
-                    })
-                    .collect(),
-            );
+                    }
+                    s / n
+                };
+                out.push((0..nc).map(mean).collect());
+            }
         }
-    }
-    out
+        out
+    };
+    images
+        .iter()
+        .map(|(file, i)| (file.clone(), tile_means(i)))
+        .collect()
 }
 
-/// Tile means of every EXR a fresh default bake writes (`opts`), as [`fresh_with`] bakes it.
+/// Tile means of every EXR a bake of `name` with `opts` writes, after `tamper`.
 fn fresh_regions(
     name: &str,
     opts: &Options,
     tamper: impl Fn(&mut bake::Baked),
 ) -> BTreeMap<String, Vec<Vec<f64>>> {
-    let env = input::load(&fixture(name), Default::default()).unwrap().env;
-    let mut b = bake::bake(&env, opts).unwrap();
-    tamper(&mut b);
-    let mut out = BTreeMap::new();
-    let mut add = |file: String, c: &iblbake::cube::Cube| {
-        let (n, t) = (c.size, TILES.min(c.size));
-        let m = tile_means((n, 6 * n), (t, 6 * t), 3, |x, y, k| {
-            c.data[y * n + x][k] as f64
-        });
-        out.insert(file, m);
-    };
-    for (k, c) in b.skybox.iter().flatten().enumerate() {
-        add(format!("skybox_mip{k}.exr"), c);
-    }
-    for (k, c) in b.specular.iter().flat_map(|s| &s.1).enumerate() {
-        add(format!("specular_mip{k}.exr"), c);
-    }
-    for (k, c) in b.sheen.iter().flat_map(|s| &s.1).enumerate() {
-        add(format!("sheen_mip{k}.exr"), c);
-    }
-    if let Some(c) = &b.irradiance {
-        add("irradiance.exr".into(), c);
-    }
-    if let Some(lut) = &b.lut {
-        let channels = if lut.sheen.is_some() { 3 } else { 2 };
-        let m = tile_means(
-            (lut.width, lut.height),
-            (TILES, TILES),
-            channels,
-            |x, y, k| {
-                let i = y * lut.width + x;
-                match k {
-                    2 => lut.sheen.as_ref().unwrap()[i] as f64,
-                    k => lut.data[i][k] as f64,
-                }
-            },
-        );
-        out.insert("brdf_lut.exr".into(), m);
-    }
-    out
-}
-
-fn expected_regions(stem: &str) -> BTreeMap<String, Vec<Vec<f64>>> {
-    let path = fixture("expected").join(format!("{stem}.regions.json"));
-    serde_json::from_slice(
-        &std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
-    )
-    .unwrap()
+    regions(&images(name, opts, tamper))
 }
 
 /// Every tile mean that differs from the golden one beyond [`REL`] and [`ABS`].
@@ -318,18 +317,16 @@ fn a_swapped_face_or_a_mirrored_level_passes_the_statistics_but_fails_the_tile_m
         }),
     ];
     for (what, file, tamper) in cases {
-        let stats = mismatches(&fresh("sunrise.exr", tamper), &expected("sunrise"));
+        let tampered = images("sunrise.exr", &Options::default(), tamper);
+        let by_stats = mismatches(&stats(&tampered), &expected("sunrise"));
         assert!(
-            stats.is_empty(),
-            "{what}: the statistics should not see it, yet {stats:?}"
+            by_stats.is_empty(),
+            "{what}: the statistics should not see it, yet {by_stats:?}"
         );
-        let regions = region_mismatches(
-            &fresh_regions("sunrise.exr", &Options::default(), tamper),
-            &expected_regions("sunrise"),
-        );
+        let by_tiles = region_mismatches(&regions(&tampered), &expected_regions("sunrise"));
         assert!(
-            !regions.is_empty() && regions.iter().all(|m| m.contains(file)),
-            "{what}: {regions:?}"
+            !by_tiles.is_empty() && by_tiles.iter().all(|m| m.contains(file)),
+            "{what}: {by_tiles:?}"
         );
     }
 }

@@ -558,15 +558,6 @@ fn a_cube_input_turned_by_quarter_turns_permutes_its_texels_and_any_other_turn_s
     assert!(manifest.contains("skybox from the lat-long"), "{manifest}");
 }
 
-/// The tests' own solid angle of texel `(col, row)` of a face `n` wide: the area element
-/// `atan(xy / sqrt(1 + x^2 + y^2))` between its corners.
-fn texel_omega(n: usize, col: usize, row: usize) -> f64 {
-    let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
-    let a = |x: f64, y: f64| (x * y).atan2((1.0 + x * x + y * y).sqrt());
-    let (x0, x1, y0, y1) = (c(col), c(col + 1), c(row), c(row + 1));
-    (a(x1, y1) - a(x0, y1) - a(x1, y0) + a(x0, y0)).abs()
-}
-
 /// Each channel's energy `Σ L Ω` of a lat-long, with the tests' own pixel solid angles.
 fn latlong_energy(env: &Environment) -> [f64; 3] {
     use std::f64::consts::PI;
@@ -598,7 +589,7 @@ fn cube_to_latlong_hands_every_texels_energy_over_exactly() {
         cases.push((
             format!("texel ({face}, {col}, {row})"),
             c,
-            texel_omega(n, col, row),
+            common::texel_omega(n, col, row),
         ));
     }
     for (what, c, omega) in cases {
@@ -622,7 +613,7 @@ fn cube_to_latlong_hands_every_texels_energy_over_exactly() {
     for k in 0..3 {
         let mut want = 0.0;
         for (i, t) in c.data.iter().enumerate() {
-            want += t[k] as f64 * texel_omega(n, i % n, (i / n) % n);
+            want += t[k] as f64 * common::texel_omega(n, i % n, (i / n) % n);
         }
         assert!(
             (e[k] - want).abs() <= 1e-5 * want,

@@ -355,18 +355,13 @@ fn presets_hold_their_error_targets_on_a_cube_input() {
     for (i, &(f, c, r)) in texel_of.iter().enumerate() {
         coverage[(f * n + r) * n + c] += pixel_omega(i);
     }
-    let omega = |c: usize, r: usize| {
-        let e = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
-        let a = |x: f64, y: f64| (x * y).atan2((1.0 + x * x + y * y).sqrt());
-        (a(e(c + 1), e(r + 1)) - a(e(c), e(r + 1)) - a(e(c + 1), e(r)) + a(e(c), e(r))).abs()
-    };
     let truth = Environment {
         width: w,
         height: h,
         pixels: texel_of
             .iter()
             .map(|&(f, c, r)| {
-                let k = (omega(c, r) / coverage[(f * n + r) * n + c]) as f32;
+                let k = (texel_omega(n, c, r) / coverage[(f * n + r) * n + c]) as f32;
                 cube.texel(f, c, r).map(|v| v * k)
             })
             .collect(),

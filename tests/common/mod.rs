@@ -331,3 +331,12 @@ pub fn cube_texel(n: usize, d: V3) -> (usize, usize, usize) {
     let t = |c: f64| (((c + 1.0) * 0.5 * n as f64) as usize).min(n - 1);
     (face, t(sc), t(tc))
 }
+
+/// The tests' own solid angle of texel `(col, row)` of a face `n` wide: the area element
+/// `atan(xy / sqrt(1 + x^2 + y^2))` between its corners.
+pub fn texel_omega(n: usize, col: usize, row: usize) -> f64 {
+    let c = |i: usize| 2.0 * i as f64 / n as f64 - 1.0;
+    let a = |x: f64, y: f64| (x * y).atan2((1.0 + x * x + y * y).sqrt());
+    let (x0, x1, y0, y1) = (c(col), c(col + 1), c(row), c(row + 1));
+    (a(x1, y1) - a(x0, y1) - a(x1, y0) + a(x0, y0)).abs()
+}
