@@ -399,6 +399,36 @@ fn extract_sun_takes_a_1e6_sun_out_of_the_half_floats_and_writes_a_header_that_c
     );
 }
 
+/// The README shows `--extract-sun`'s report on sunrise; it must be what the CLI prints now
+/// (the tests in tests/sun.rs hold that the extraction is right; this holds the README).
+#[test]
+fn the_readmes_extract_sun_report_is_what_the_cli_prints_on_sunrise() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let shown = readme
+        .lines()
+        .find(|l| l.starts_with("sun extracted: "))
+        .expect("the README shows a sun report");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = iblbake(&[
+        "bake",
+        fixture("sunrise.exr").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--products",
+        "sh9",
+        "--extract-sun",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed = stdout
+        .lines()
+        .find(|l| l.starts_with("sun extracted: "))
+        .unwrap_or_else(|| panic!("no sun report in {stdout}"));
+    assert_eq!(printed, shown, "README.md shows an old report");
+}
+
 #[test]
 fn extract_sun_on_a_studio_refuses_in_one_line_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();

@@ -146,6 +146,46 @@ fn synthetic_suns_are_found_at_their_direction_with_their_irradiance() {
     }
 }
 
+#[test]
+fn the_sun_is_a_region_above_30x_the_mean_that_holds_3x_the_next_ones_energy() {
+    let (w, h) = (512, 256);
+    // The sky's mean luminance: 0.4 (its y term averages to 0 over the sphere and over rows).
+    let mean = 0.4 * lum([0.8, 0.9, 1.0]);
+    let sun_lum = lum(SUN_COLOUR.map(f64::from));
+    let one_pixel = |times_mean: f64| {
+        let mut env = sky(w, h);
+        let i = 64 * w + 300;
+        let sky_lum = lum(env.pixels[i].map(f64::from));
+        add_sun(
+            &mut env,
+            &[i],
+            ((times_mean * mean - sky_lum) / sun_lum) as f32,
+        );
+        sun::extract(&env, SunMode::Extract, None)
+    };
+    // One pixel at 20x the mean is no region; at 45x it is the sun.
+    let why = one_pixel(20.0).expect_err("20x the mean");
+    assert!(why.contains("no pixel is brighter"), "{why}");
+    assert!(one_pixel(45.0).is_ok(), "45x the mean is a sun");
+    // Two one-pixel regions on the same row: the larger is the sun when it holds 3.5x the
+    // other's energy, and nothing is when it holds 2.5x.
+    let two = |ratio: f32| {
+        let mut env = sky(w, h);
+        let (a, b) = (64 * w + 300, 64 * w + 44);
+        let (centre, _) = add_sun(&mut env, &[a], 1e4);
+        add_sun(&mut env, &[b], 1e4 / ratio);
+        (centre, sun::extract(&env, SunMode::Extract, None))
+    };
+    let why = two(2.5).1.expect_err("2.5x apart");
+    assert!(why.contains("dominates"), "{why}");
+    let (centre, found) = two(3.5);
+    let (s, _) = found.expect("3.5x apart").expect("asked for");
+    assert!(
+        angle(s.direction, centre) < 1e-3,
+        "the larger region is the sun"
+    );
+}
+
 /// Directions spread over the sphere (a Fibonacci lattice).
 fn spread(n: usize) -> Vec<V3> {
     let golden = PI * (3.0 - 5f64.sqrt());

@@ -8,6 +8,7 @@ use std::time::Instant;
 mod accuracy;
 mod bench;
 mod browser;
+mod claims;
 mod engines;
 mod formats;
 mod fuzz;
@@ -40,8 +41,9 @@ fn main() {
         Some("slurm") => slurm::run(&args[1..]),
         Some("browser") => browser::run(&args[1..]),
         Some("sheets") => sheets::run(&args[1..]),
+        Some("claims") => claims::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | fuzz [--seconds N] [--targets a,b]>"
+            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };

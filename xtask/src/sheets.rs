@@ -2,7 +2,8 @@
 //! baked at `draft`, `default` and `high`, each sheet cut to its brute-force rows for the
 //! dielectric and gold (the spheres by brute force from the source, and the split sum's
 //! difference with each sphere's error), stacked; and prints the per-sphere errors, which
-//! docs/accuracy.md quotes.
+//! docs/accuracy.md and the README quote, and the sheet's render time with and without its
+//! brute-force rows.
 
 use crate::root;
 use iblbake::bake::{self, Options};
@@ -31,7 +32,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             format!("{q:?}").to_lowercase()
         );
         let p = Products::from_baked(&baked, &name).with_reference(&env);
-        let s = preview::render(&p);
+        let (ms, s) = crate::median_ms(3, || preview::render(&p));
+        let plain = Products::from_baked(&baked, &name);
+        let (plain_ms, _) = crate::median_ms(3, || preview::render(&plain));
+        println!(
+            "{name}: the sheet in {:.2} s with the brute-force rows, {:.2} s without (median of 3)",
+            ms / 1e3,
+            plain_ms / 1e3
+        );
         for (m, e) in &s.differences {
             let cells: Vec<String> = e.iter().map(|v| format!("{:.1}", 100.0 * v)).collect();
             println!("{name}: {m}: {} %", cells.join(" / "));

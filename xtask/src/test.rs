@@ -1,4 +1,5 @@
-//! `cargo xtask test`: the whole test suite, as CI runs it: formatting, clippy with warnings
+//! `cargo xtask test`: the whole test suite, as CI runs it: formatting, the docs' figures
+//! (`cargo xtask claims`), clippy with warnings
 //! denied, every test of the workspace in release (the brute-force references are heavy),
 //! then the OpenImageIO comparison (`cargo xtask oiio`) and the engines' own loaders
 //! (`cargo xtask engines`) and the viewer page in headless Chromium (`cargo xtask browser`).
@@ -26,6 +27,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         return Err("usage: cargo xtask test".into());
     }
     step("fmt", &["fmt", "--all", "--", "--check"])?;
+    // Every figure in README.md and docs/ held by a test or a named xtask.
+    println!("==> cargo xtask claims");
+    crate::claims::run(&[])?;
     step(
         "clippy",
         &[
@@ -43,7 +47,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let t = std::time::Instant::now();
     step("tests", &["test", "--release", "--workspace"])?;
     let mut ran = vec![format!(
-        "fmt, clippy; cargo test --release --workspace ({:.0} s)",
+        "fmt, claims, clippy; cargo test --release --workspace ({:.0} s)",
         t.elapsed().as_secs_f64()
     )];
     let mut skipped: Vec<String> = std::fs::read_to_string(&skip_log)
