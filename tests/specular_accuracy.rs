@@ -152,3 +152,41 @@ fn the_library_reference_converges_refined_twice_as_far_and_as_finely() {
         );
     }
 }
+
+#[test]
+fn the_tests_brute_force_converges_under_sub_cells_twice_as_fine() {
+    // The tests' own quadrature (tests/common: sub-cells at most alpha / 32 within 8 alpha +
+    // 2 pixels, a rule of its own, not the library's) against itself with sub-cells half as
+    // wide, on sunrise (a sun a few pixels wide): what the midpoint rule leaves is below 1e-4.
+    use rayon::prelude::*;
+    let env = load_fixture("sunrise.exr");
+    let src = Source::from_env(&env);
+    let sun = src.brightest_dir();
+    // Directions near the sun (where a narrow lobe meets the sharpest pixels) and spread out.
+    let mut dirs: Vec<V3> = (0..6)
+        .map(|i| {
+            let y = 0.9 - 0.3 * i as f64;
+            let phi = 2.399963 * i as f64;
+            let r = (1.0 - y * y).sqrt();
+            [r * phi.cos(), y, r * phi.sin()]
+        })
+        .collect();
+    dirs.push(normalize([sun[0] + 0.02, sun[1], sun[2]]));
+    dirs.push(normalize([sun[0], sun[1] + 0.05, sun[2] - 0.03]));
+    for r in [0.1f64, 0.2, 0.4, 0.7] {
+        let worst = dirs
+            .par_iter()
+            .map(|&d| {
+                let (a, b) = (src.specular(d, r), src.specular_split(d, r, 2));
+                (0..3)
+                    .map(|k| (a[k] - b[k]).abs() / b[k].abs().max(1e-12))
+                    .fold(0.0, f64::max)
+            })
+            .reduce(|| 0.0, f64::max);
+        eprintln!("tests' brute force at r {r}: twice as fine moves it by {worst:.2e} at most");
+        assert!(
+            worst <= 1e-4,
+            "r {r}: the tests' brute force moves by {worst:.2e} when refined"
+        );
+    }
+}
