@@ -263,13 +263,10 @@ impl Cube {
         let omega = face_solid_angles(n);
         let parent = |i: usize| (2 * i + 1) * m / (2 * n);
         // Children of parent row (or column) p: `first[p]..first[p + 1]` (parent() never
-        // decreases).
+        // decreases, and with `dst <= size` it steps by at most 1, so every parent has one).
         let mut first = vec![n; m + 1];
         for i in (0..n).rev() {
             first[parent(i)] = i;
-        }
-        for p in (0..m).rev() {
-            first[p] = first[p].min(first[p + 1]);
         }
         use rayon::prelude::*;
         let mut data = Vec::with_capacity(FACES * m * m);
@@ -493,6 +490,23 @@ impl SeamlessChain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn face_coordinates_at_the_edges_fall_in_the_edge_texels() {
+        for n in [1usize, 2, 7, 256] {
+            assert_eq!(coord_to_texel(n, -1.0), 0, "n {n}");
+            assert_eq!(
+                coord_to_texel(n, 1.0),
+                n - 1,
+                "n {n}: the +1 edge is the last texel"
+            );
+            assert_eq!(coord_to_texel(n, f32::NAN), 0, "n {n}");
+            for i in 0..n {
+                let centre = 2.0 * (i as f32 + 0.5) / n as f32 - 1.0;
+                assert_eq!(coord_to_texel(n, centre), i, "n {n}, texel {i}");
+            }
+        }
+    }
 
     #[test]
     fn texel_directions_round_trip_through_face_lookup() {

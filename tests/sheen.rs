@@ -67,8 +67,61 @@ fn sheen_of_a_constant_environment_is_that_constant_at_every_roughness() {
     }
 }
 
+/// The Charlie distribution as `KHR_materials_sheen` states it: `(2 + 1/alpha) sin(θh)^(1/alpha)
+/// / 2pi`, written here from the extension's text, not taken from the library.
+fn spec_d_charlie(nh: f64, alpha: f64) -> f64 {
+    let sin_h = (1.0 - nh * nh).max(0.0).sqrt();
+    (2.0 + 1.0 / alpha) * sin_h.powf(1.0 / alpha) / (2.0 * PI)
+}
+
+/// The Charlie visibility of `KHR_materials_sheen` (Estevez and Kulla's fit of Λ, its
+/// `lambdaSheenNumericHelper` and `lambdaSheen`), written here from the extension's text.
+fn spec_v_charlie(nv: f64, nl: f64, alpha: f64) -> f64 {
+    let helper = |x: f64| {
+        let one_minus_alpha_sq = (1.0 - alpha) * (1.0 - alpha);
+        let mix = |a: f64, b: f64| a * (1.0 - one_minus_alpha_sq) + b * one_minus_alpha_sq;
+        let a = mix(21.5473, 25.3245);
+        let b = mix(3.82987, 3.32435);
+        let c = mix(0.19823, 0.16801);
+        let d = mix(-1.97760, -1.27393);
+        let e = mix(-4.32054, -4.85967);
+        a / (1.0 + b * x.powf(c)) + d * x + e
+    };
+    let lambda = |cos: f64| {
+        if cos.abs() < 0.5 {
+            helper(cos.abs()).exp()
+        } else {
+            (2.0 * helper(0.5) - helper(1.0 - cos.abs())).exp()
+        }
+    };
+    1.0 / ((1.0 + lambda(nv) + lambda(nl)) * (4.0 * nv * nl))
+}
+
+#[test]
+fn the_charlie_terms_follow_khr_materials_sheen() {
+    // Where the library's own D and V feed the LUT, a slip in them would pass any test that
+    // integrates them; here they meet the extension's formulas.
+    for alpha in [0.01, 0.1, 0.3, 0.6, 1.0] {
+        for i in 1..20 {
+            let c = i as f64 / 20.0;
+            for (got, want) in [
+                (iblbake::brdf::d_charlie(c, alpha), spec_d_charlie(c, alpha)),
+                (
+                    iblbake::brdf::v_charlie(c, 1.0 - 0.9 * c, alpha),
+                    spec_v_charlie(c, 1.0 - 0.9 * c, alpha),
+                ),
+            ] {
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+                    "alpha {alpha}, cos {c}: {got} vs {want}"
+                );
+            }
+        }
+    }
+}
+
 /// `∫ D V n.l dl` over the upper hemisphere of `l` on a fine (θ, φ) midpoint grid: no
-/// half-vector sampling, so it shares nothing with the baker's estimator.
+/// half-vector sampling and the extension's own D and V, so it shares nothing with the baker.
 fn sheen_albedo_brute_force(nv: f64, r: f64, clamp_visibility: bool) -> f64 {
     let alpha = r * r;
     let v = [(1.0 - nv * nv).sqrt(), 0.0, nv];
@@ -81,9 +134,9 @@ fn sheen_albedo_brute_force(nv: f64, r: f64, clamp_visibility: bool) -> f64 {
             let p = 2.0 * PI * (j as f64 + 0.5) / np as f64;
             let l = [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()];
             let h = normalize([l[0] + v[0], l[1] + v[1], l[2] + v[2]]);
-            let d = iblbake::brdf::d_charlie(h[2], alpha);
+            let d = spec_d_charlie(h[2], alpha);
             // The Sample Viewer's V_Sheen: the visibility fit clamped to [0, 1].
-            let vis = iblbake::brdf::v_charlie(nv, l[2], alpha);
+            let vis = spec_v_charlie(nv, l[2], alpha);
             let vis = if clamp_visibility {
                 vis.clamp(0.0, 1.0)
             } else {
