@@ -22,7 +22,8 @@ pub fn extend_blocks(
             for c in 0..3 {
                 let v = t[c];
                 let (hv, c) = to_half(v.max(0.0));
-                clamped += (c || v < 0.0) as u64;
+                // A padding texel repeats one already counted.
+                clamped += ((c || v < 0.0) && x < w && y < h) as u64;
                 rgba.extend_from_slice(&hv.to_le_bytes());
             }
             rgba.extend_from_slice(&::half::f16::ONE.to_le_bytes());
@@ -69,4 +70,25 @@ pub fn decode_blocks(bytes: &[u8], w: usize, h: usize, faces: usize) -> Vec<f32>
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamped_values_are_counted_once_each_padding_included() {
+        // A 4x4 face (no padding) with one negative and one above the half range.
+        let mut v = vec![1.0f32; 4 * 4 * 3];
+        v[5 * 3] = -1.0;
+        v[9 * 3 + 2] = 1e5;
+        assert_eq!(extend_blocks(&mut Vec::new(), &v, 3, 4, 4), 2);
+        // A 2x2 face padded to a block: its last texel is repeated 9 times, counted once.
+        let mut v = vec![1.0f32; 2 * 2 * 3];
+        v[3 * 3 + 1] = -2.0;
+        assert_eq!(extend_blocks(&mut Vec::new(), &v, 3, 2, 2), 1);
+        let mut out = Vec::new();
+        assert_eq!(extend_blocks(&mut out, &[1.0; 12], 3, 2, 2), 0);
+        assert_eq!(out.len(), 16, "one block");
+    }
 }
