@@ -179,7 +179,36 @@ fn windowed_sh9_irradiance_is_non_negative_with_l0_unchanged() {
     let win = iblbake::products::sh9::reconstruction_min(&sh.windowed.irradiance, &dirs);
     assert!(win.iter().all(|m| *m >= 0.0), "windowed minimum {win:?}");
     assert_eq!(sh.windowed.irradiance[0], sh.irradiance[0]);
-    assert!(sh.windowed.gamma > 0.0);
+    let g = sh.windowed.gamma;
+    assert!(g > 0.0);
+    // The window is exp(-gamma l (l + 1)) band by band, and gamma is the smallest that keeps
+    // the reconstruction above its margin (1e-3 of the largest channel's mean irradiance,
+    // E_0 Y_00, so that it stays >= 0 between the search's grid points): 1 % less falls
+    // below the margin.
+    let band = |i: usize| [0, 1, 1, 1, 2, 2, 2, 2, 2][i] as f64;
+    let damped = |gamma: f64| {
+        let mut c = sh.irradiance;
+        for (i, ci) in c.iter_mut().enumerate() {
+            let w = (-gamma * band(i) * (band(i) + 1.0)).exp();
+            *ci = ci.map(|v| v * w);
+        }
+        c
+    };
+    for (i, (a, b)) in damped(g).iter().zip(&sh.windowed.irradiance).enumerate() {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-12 * a[c].abs(),
+                "coefficient {i}: {a:?} vs {b:?}"
+            );
+        }
+    }
+    let margin = 1e-3 * sh.irradiance[0].iter().cloned().fold(0.0, f64::max) * 0.5
+        / std::f64::consts::PI.sqrt();
+    let less = iblbake::products::sh9::reconstruction_min(&damped(0.99 * g), &dirs);
+    assert!(
+        less.iter().any(|m| *m < margin),
+        "gamma {g} is not the smallest: {less:?} against a margin of {margin}"
+    );
 }
 
 #[test]

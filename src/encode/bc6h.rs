@@ -91,4 +91,43 @@ mod tests {
         assert_eq!(extend_blocks(&mut out, &[1.0; 12], 3, 2, 2), 0);
         assert_eq!(out.len(), 16, "one block");
     }
+
+    #[test]
+    fn blocks_decode_to_the_texels_they_were_encoded_from_in_place() {
+        // Faces of 8x6 (a partial block row) whose every 4x4 block is one colour, distinct
+        // across blocks and faces: a constant block is two equal endpoints, kept to at least
+        // 10 bits of mantissa (2^-10 relative), so each texel comes back within 0.2 % of its
+        // own block's colour, and in its own place.
+        let (w, h, faces) = (8, 6, 2);
+        let colour = |f: usize, x: usize, y: usize| {
+            let b = (f * 2 + y / 4) * 2 + x / 4;
+            [
+                0.5 + b as f32,
+                2.0 + 0.25 * b as f32,
+                8.0 / (1.0 + b as f32),
+            ]
+        };
+        let mut out = Vec::new();
+        for f in 0..faces {
+            let v: Vec<f32> = (0..w * h).flat_map(|i| colour(f, i % w, i / w)).collect();
+            extend_blocks(&mut out, &v, 3, w, h);
+        }
+        let back = decode_blocks(&out, w, h, faces);
+        for f in 0..faces {
+            for y in 0..h {
+                for x in 0..w {
+                    let (want, o) = (colour(f, x, y), ((f * h + y) * w + x) * 4);
+                    for c in 0..3 {
+                        let got = back[o + c];
+                        assert!(
+                            (got - want[c]).abs() <= 2e-3 * want[c],
+                            "face {f} ({x}, {y}) channel {c}: {got} vs {}",
+                            want[c]
+                        );
+                    }
+                    assert_eq!(back[o + 3], 1.0);
+                }
+            }
+        }
+    }
 }
