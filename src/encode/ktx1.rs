@@ -232,3 +232,29 @@ impl Ktx1 {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_face_count_other_than_1_or_6_is_refused() {
+        let level = vec![1.0f32; 6 * 4 * 4 * 4];
+        let (bytes, _) = encode_cube(4, &[level], Precision::Half, &[]).unwrap();
+        let back = read(&bytes).unwrap();
+        assert_eq!(
+            (back.faces, back.levels.len(), back.levels[0].len()),
+            (6, 1, 6)
+        );
+        // numberOfFaces is the header's tenth word (offset 16 + 4 * 9).
+        for faces in [0u32, 2, 3, 5, 7] {
+            let mut b = bytes.clone();
+            b[52..56].copy_from_slice(&faces.to_le_bytes());
+            let e = read(&b).map(|_| ()).unwrap_err();
+            assert!(
+                e.contains(&format!("numberOfFaces {faces}")),
+                "{faces}: {e}"
+            );
+        }
+    }
+}

@@ -476,6 +476,22 @@ mod tests {
     use crate::cube::Cube;
 
     #[test]
+    fn a_texel_block_dimension_of_256_is_named_before_the_reader_sees_it() {
+        let chain = Cube::from_fn(4, |_, _, _| [1.0, 2.0, 3.0]).mip_chain();
+        let (bytes, _) = encode_cube_chain(&chain, Precision::Half, None).unwrap();
+        assert!(reader(&bytes).is_ok());
+        // The basic descriptor block starts after dfdTotalSize; its fourth word holds the
+        // texel block dimensions (each stored minus 1).
+        let dfd = u32::from_le_bytes(bytes[48..52].try_into().unwrap()) as usize;
+        for k in 0..4 {
+            let mut b = bytes.clone();
+            b[dfd + 4 + 12 + k] = 255;
+            let e = reader(&b).map(|_| ()).unwrap_err();
+            assert!(e.contains("texel block dimension of 256"), "byte {k}: {e}");
+        }
+    }
+
+    #[test]
     fn cube_chains_laid_out_in_place_match_the_general_encoder_byte_for_byte() {
         // Values that clamp in every packed format, negatives, and a level smaller than a block.
         let chain = Cube::from_fn(8, |f, x, y| {

@@ -13,6 +13,7 @@ mod engines;
 mod formats;
 mod fuzz;
 mod golden;
+mod mutants;
 mod oiio;
 mod peers;
 mod sheets;
@@ -42,8 +43,9 @@ fn main() {
         Some("browser") => browser::run(&args[1..]),
         Some("sheets") => sheets::run(&args[1..]),
         Some("claims") => claims::run(&args[1..]),
+        Some("mutants") => mutants::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | fuzz [--seconds N] [--targets a,b]>"
+            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | mutants [--shard K/N] [--wide] | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };
