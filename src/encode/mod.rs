@@ -1,9 +1,11 @@
-//! Encoders: products to KTX2, KTX1 and EXR bytes (in memory; the bake writes them
+//! Encoders: products to KTX2, KTX1, EXR and Babylon `.env` bytes (in memory; the bake writes them
 //! atomically), with the texel formats each can hold and their decoders beside them.
 
 #[cfg(feature = "bc6h")]
 pub mod bc6h;
 pub mod code;
+#[cfg(feature = "ldr")]
+pub mod env;
 pub mod exr;
 pub mod half;
 pub mod ktx1;

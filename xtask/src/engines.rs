@@ -6,7 +6,10 @@
 //!   loader on every file of the bevy bakes (RGB9E5, B10G11R11 and BC6H, each with zstd);
 //! - `engines/node/check.mjs` (npm `filament`, `ktx-parse`, `zstddec`, installed into
 //!   `target/node-engines`): Filament's `Ktx1Bundle` on every KTX1 file, and every zstd level
-//!   inflated by an independent decoder.
+//!   inflated by an independent decoder;
+//! - `engines/node/babylon-env-check.mjs` (npm `@babylonjs/core`): Babylon's own `.env`
+//!   reader on the container `iblbake::encode::env` writes (the sunrise skybox at 64 px, its
+//!   chain to 1 px). There is no Babylon profile yet (#28): this holds the container only.
 
 use crate::root;
 use iblbake::{Bake, Precision, Profile};
@@ -68,13 +71,20 @@ pub fn run(args: &[String]) -> Result<(), String> {
 
     let node = root().join("target").join("node-engines");
     std::fs::create_dir_all(&node).map_err(|e| e.to_string())?;
-    for f in ["package.json", "check.mjs"] {
+    // The .env container, from the sunrise skybox at 64 px and its box-filtered chain to 1 px
+    // (a container check: the polynomial's numbers are placeholders, not an irradiance).
+    let env_file = work.join("sunrise-container.env");
+    write_env_container(&env_file)?;
+    for f in ["package.json", "check.mjs", "babylon-env-check.mjs"] {
         std::fs::copy(root().join("engines/node").join(f), node.join(f))
             .map_err(|e| format!("{f}: {e}"))?;
     }
-    if !node.join("node_modules/filament/filament.wasm").exists() {
+    let installed = ["filament/filament.wasm", "@babylonjs/core/package.json"]
+        .iter()
+        .all(|f| node.join("node_modules").join(f).exists());
+    if !installed {
         crate::run_command(
-            "npm install (filament, ktx-parse, zstddec)",
+            "npm install (filament, @babylonjs/core, ktx-parse, zstddec)",
             Command::new("npm")
                 .args(["install", "--no-audit", "--no-fund", "--silent"])
                 .current_dir(&node),
@@ -86,5 +96,36 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .arg("check.mjs")
             .args([&filament, &default, &bevy, &plain, &packed, &blocks])
             .current_dir(&node),
+    )?;
+    crate::run_command(
+        "Babylon.js' .env reader (engines/node/babylon-env-check.mjs)",
+        Command::new("node")
+            .arg("babylon-env-check.mjs")
+            .arg(&env_file)
+            .current_dir(&node),
     )
+}
+
+/// Writes sunrise's 64-px skybox and its chain to 1 px as a `.env` container to `path`.
+fn write_env_container(path: &Path) -> Result<(), String> {
+    let env = iblbake::input::load(
+        &root().join("fixtures/sunrise.exr"),
+        iblbake::NonFinitePolicy::Refuse,
+    )
+    .map_err(|e| e.to_string())?
+    .env;
+    let opts = iblbake::Options {
+        products: iblbake::Products::SKYBOX,
+        size: 64,
+        ..iblbake::Options::default()
+    };
+    let baked = iblbake::bake::bake(&env, &opts).map_err(|e| e.to_string())?;
+    let top = baked
+        .skybox
+        .and_then(|c| c.into_iter().next())
+        .ok_or("no skybox baked")?;
+    let chain = top.mip_chain();
+    let (bytes, _) =
+        iblbake::encode::env::encode(&chain, &[[0.0; 3]; 9], 1.0).map_err(|e| e.to_string())?;
+    std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()))
 }
