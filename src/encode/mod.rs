@@ -1,5 +1,6 @@
-//! Encoders: products to KTX2, KTX1, EXR and Babylon `.env` bytes (in memory; the bake writes them
-//! atomically), with the texel formats each can hold and their decoders beside them.
+//! Encoders: products to KTX2, KTX1, EXR and Babylon `.env` bytes (in memory; the bake
+//! writes them atomically), with the texel formats each can hold and their decoders beside
+//! them.
 
 #[cfg(feature = "bc6h")]
 pub mod bc6h;
