@@ -154,10 +154,11 @@ fn the_library_reference_converges_refined_twice_as_far_and_as_finely() {
 }
 
 #[test]
-fn the_tests_brute_force_converges_under_sub_cells_twice_as_fine() {
+fn the_tests_brute_force_converges_refined_twice_as_far_and_as_finely() {
     // The tests' own quadrature (tests/common: sub-cells at most alpha / 32 within 8 alpha +
     // 2 pixels, a rule of its own, not the library's) against itself with sub-cells half as
-    // wide, on sunrise (a sun a few pixels wide): what the midpoint rule leaves is below 1e-4.
+    // wide over a region twice as wide, on sunrise (a sun a few pixels wide): what it leaves
+    // out is below 1e-4.
     use rayon::prelude::*;
     let env = load_fixture("sunrise.exr");
     let src = Source::from_env(&env);
@@ -183,7 +184,7 @@ fn the_tests_brute_force_converges_under_sub_cells_twice_as_fine() {
                     .fold(0.0, f64::max)
             })
             .reduce(|| 0.0, f64::max);
-        eprintln!("tests' brute force at r {r}: twice as fine moves it by {worst:.2e} at most");
+        eprintln!("tests' brute force at r {r}: refined further moves it by {worst:.2e} at most");
         assert!(
             worst <= 1e-4,
             "r {r}: the tests' brute force moves by {worst:.2e} when refined"

@@ -149,12 +149,12 @@ impl Source {
         self.specular_split(d, r, 1)
     }
 
-    /// [`Source::specular`] with its sub-cells `finer` times smaller. The tests' own rule,
-    /// not the library's: sub-cells at most `alpha / 32` across (at most 32 a side, times
-    /// `finer`; halved, `alpha / 8` moved sunrise near the sun by 3.8e-4 at r = 0.1 and
-    /// `alpha / 16` by 1.5e-4 at r = 0.2) in every pixel within `8 alpha + 2 pixels` of the lobe's axis (the GGX lobe
-    /// on `l` is about `2 alpha` wide; beyond `8 alpha` it holds under 1e-3 of its weight and
-    /// varies slowly enough for one sample a pixel).
+    /// [`Source::specular`] refined `finer` times further: sub-cells `finer` times smaller
+    /// and the refined region `finer` times wider. The tests' own rule, not the library's:
+    /// sub-cells at most `alpha / 32` across (at most 32 a side) in every pixel within
+    /// `8 alpha + 2 pixels` of the lobe's axis; beyond that one sample a pixel. (Halved,
+    /// `alpha / 8` moved sunrise near the sun by 3.8e-4 at r = 0.1 and `alpha / 16` by
+    /// 1.5e-4 at r = 0.2, so neither was kept.)
     pub fn specular_split(&self, d: V3, r: f64, finer: usize) -> V3 {
         let a2 = (r * r).powi(2);
         let kernel = move |c: f64| {
@@ -168,7 +168,7 @@ impl Source {
         let pixel = PI / self.h as f64;
         let alpha = (r * r).max(1e-4);
         let split = ((32.0 * pixel / alpha).ceil() as usize).clamp(1, 32) * finer;
-        self.convolve(d, kernel, 8.0 * alpha + 2.0 * pixel, split)
+        self.convolve(d, kernel, (8.0 * alpha + 2.0 * pixel) * finer as f64, split)
     }
 
     /// Reference sheen value at `d` for sheen roughness `r >= 0.3` (Charlie D of the half
