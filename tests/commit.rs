@@ -175,8 +175,10 @@ fn two_hundred_sigkills_over_a_faces_bake_always_leave_one_complete_bake() {
     let kills = 200;
     let (mut before_commit, mut after_commit) = (0, 0);
     for i in 0..kills {
-        // Instants spread evenly over 1.1 times the run, each kill in a fresh order.
-        let at = d * 1.1 * ((i * 7919 % kills) as f64 + 0.5) / kills as f64;
+        // Instants spread evenly over 1.5 times the run, each kill in a fresh order (a run
+        // under the kill loop can be slower than the median: over 1.1 times, once only 8 of
+        // 200 kills came after the commit).
+        let at = d * 1.5 * ((i * 7919 % kills) as f64 + 0.5) / kills as f64;
         let mut child: Child = faces_bake(&out, i + 1).spawn().unwrap();
         std::thread::sleep(Duration::from_secs_f64(at));
         let _ = child.kill(); // SIGKILL
@@ -236,6 +238,16 @@ fn ctrl_c_stops_a_bake_and_leaves_the_earlier_one_intact_with_no_leftover() {
                     leftovers(&out),
                     Vec::<PathBuf>::new(),
                     "a stopped bake left files"
+                );
+            }
+            // A SIGINT before the bake has installed its handler ends it by the signal's
+            // default action: stopped all the same, and it must leave the same nothing.
+            None if std::os::unix::process::ExitStatusExt::signal(&status) == Some(2) => {
+                assert_eq!(now, key, "a bake killed by SIGINT changed the directory");
+                assert_eq!(
+                    leftovers(&out),
+                    Vec::<PathBuf>::new(),
+                    "a bake killed by SIGINT left files"
                 );
             }
             other => panic!("SIGINT at step {i}: status {other:?}"),
