@@ -342,10 +342,11 @@ impl Options {
         self
     }
 
-    /// The products the bake computes: those asked for, plus SH9 for a Filament specular
-    /// chain (its `<name>_ibl.ktx` carries the SH).
+    /// The products the bake computes: those asked for, plus SH9 for a Filament or Babylon
+    /// specular chain (`<name>_ibl.ktx` and `<name>.env` carry it).
     pub fn products_to_bake(&self) -> Products {
-        if self.profile == Profile::Filament && self.products.contains(Products::SPECULAR) {
+        let carries_sh = matches!(self.profile, Profile::Filament | Profile::Babylon);
+        if carries_sh && self.products.contains(Products::SPECULAR) {
             self.products | Products::SH9
         } else {
             self.products

@@ -1,5 +1,5 @@
-//! Describes a KTX2, KTX1 or EXR file (what `iblbake info` prints), read through the `ktx2` and
-//! `exr` crates rather than this crate's writers.
+//! Describes a KTX2, KTX1, EXR or Babylon `.env` file (what `iblbake info` prints), read
+//! through the `ktx2`, `exr` and `image` crates rather than this crate's writers.
 
 use crate::error::{Error, Result};
 use std::fmt::Write;
@@ -104,8 +104,61 @@ pub fn describe(path: &Path) -> Result<String> {
                 ch.join(" ")
             );
         }
+    } else if bytes.starts_with(&ENV_MAGIC) {
+        describe_env(&bytes, path, &mut s).map_err(bad)?;
     } else {
-        return Err(bad("not a KTX2, KTX1 or OpenEXR file".into()));
+        return Err(bad("not a KTX2, KTX1, OpenEXR or Babylon .env file".into()));
     }
     Ok(s)
+}
+
+/// The bytes that open a Babylon `.env` (`crate::encode::env::MAGIC`, which needs `ldr`).
+pub(crate) const ENV_MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
+
+#[cfg(not(feature = "ldr"))]
+fn describe_env(_: &[u8], _: &Path, _: &mut String) -> std::result::Result<(), String> {
+    Err("a Babylon .env has PNG faces, which needs the `ldr` feature".into())
+}
+
+/// A `.env`'s manifest and chain; every face is decoded, so a damaged image is an error.
+#[cfg(feature = "ldr")]
+fn describe_env(bytes: &[u8], path: &Path, s: &mut String) -> std::result::Result<(), String> {
+    let env = crate::encode::env::read(bytes)?;
+    let m = &env.manifest;
+    let _ = writeln!(
+        s,
+        "{}: Babylon .env, version {}",
+        path.display(),
+        m["version"]
+    );
+    let _ = writeln!(
+        s,
+        "  image type  {}",
+        m["imageType"].as_str().unwrap_or("?")
+    );
+    let _ = writeln!(s, "  size        {} x {}", env.width, env.width);
+    let _ = writeln!(s, "  levels      {}", env.levels.len());
+    let scale = &m["specular"]["lodGenerationScale"];
+    let _ = writeln!(s, "  lodGenerationScale {scale}");
+    let (mut clamped, mut peak) = (0usize, 0f32);
+    for (k, faces) in env.levels.iter().enumerate() {
+        let n = env.width >> k;
+        let mut bytes = 0;
+        for (f, png) in faces.iter().enumerate() {
+            let texels = crate::encode::env::decode_face(png, n)
+                .map_err(|e| format!("level {k}, face {f}: {e}"))?;
+            for t in texels {
+                let max = t[0].max(t[1]).max(t[2]);
+                peak = peak.max(max);
+                clamped += usize::from(max >= 254.0);
+            }
+            bytes += png.len();
+        }
+        let _ = writeln!(s, "    level {k}: {n} px, {bytes} bytes");
+    }
+    let _ = writeln!(s, "  peak        {peak} ({clamped} texels at RGBD's 255)");
+    for key in ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"] {
+        let _ = writeln!(s, "  polynomial {key:<3} {}", m["irradiance"][key]);
+    }
+    Ok(())
 }

@@ -59,7 +59,11 @@ fn encode_cube(
     };
     let mut files = Vec::new();
     let mut clamped = Clamped {
-        format_max: precision.max_rgb(),
+        format_max: if target.container == Container::Env {
+            [255.0; 3]
+        } else {
+            precision.max_rgb()
+        },
         ..Clamped::default()
     };
     let levels = chain.len();
@@ -103,6 +107,7 @@ fn encode_cube(
                     format!("glInternalFormat {:#06x}, glType {:#06x}", gl[3], gl[0]),
                 )
             }
+            Container::Env => env_bytes(written, target)?,
         };
         clamped.values += c;
         if c > 0 {
@@ -200,6 +205,27 @@ fn encode_cube(
         }
     }
     Ok((files, clamped))
+}
+
+/// A Babylon `.env` of `chain` (already in the engine's frame) with the target's polynomial.
+#[cfg(feature = "ldr")]
+fn env_bytes(chain: &[Cube], target: &CubeFile) -> Result<(Vec<u8>, u64, &'static str, String)> {
+    let poly = target.polynomial.unwrap_or([[0.0; 3]; 9]);
+    let scale = crate::profile::babylon::LOD_GENERATION_SCALE;
+    let (bytes, c) = encode::env::encode(chain, &poly, scale)?;
+    Ok((
+        bytes,
+        c,
+        "env",
+        format!("Babylon .env v2: RGBD PNG faces, lodGenerationScale {scale}"),
+    ))
+}
+
+#[cfg(not(feature = "ldr"))]
+fn env_bytes(_: &[Cube], _: &CubeFile) -> Result<(Vec<u8>, u64, &'static str, String)> {
+    Err(Error::Option(
+        "a .env has PNG faces, which needs the `ldr` feature".into(),
+    ))
 }
 
 /// Encodes a LUT as KTX2 bytes: `R16G16`/`R32G32` float, or RGBA (A = 1) with the sheen

@@ -6,7 +6,7 @@
 use glam::{DVec3, Vec3};
 use iblbake::cube::{self, Cube};
 use iblbake::encode::{self, ktx1, Precision};
-use iblbake::profile::filament;
+use iblbake::profile::{babylon, filament};
 use iblbake::{Bake, OutputFormat, Products, Profile};
 use std::path::{Path, PathBuf};
 
@@ -343,6 +343,28 @@ fn profiles_refuse_options_their_engine_cannot_read_and_write_nothing() {
             }),
             "at least 16 px",
         ),
+        (
+            small(Profile::Babylon).format(OutputFormat::Exr),
+            "writes a .env",
+        ),
+        (
+            small(Profile::Babylon).options(iblbake::Options {
+                size: 96,
+                ..iblbake::Options::default().with_profile(Profile::Babylon)
+            }),
+            "power-of-two specular size",
+        ),
+        (
+            small(Profile::Babylon).options(iblbake::Options {
+                specular_levels: 5,
+                ..iblbake::Options::default().with_profile(Profile::Babylon)
+            }),
+            "down to 1 px",
+        ),
+        (
+            small(Profile::Babylon).products(Products::SPECULAR | Products::SHEEN),
+            "no sheen chain",
+        ),
     ];
     for (k, (bake, needle)) in cases.into_iter().enumerate() {
         let out = tmp.path().join(k.to_string());
@@ -468,4 +490,150 @@ fn the_suns_engine_direction_finds_the_sun_in_the_filament_skybox() {
     assert!(at >= 0.5 * brightest, "{at} vs {brightest}");
     let unturned = texel(glam::Vec3::new(w[0] as f32, w[1] as f32, w[2] as f32));
     assert!(unturned < 0.01 * brightest, "{unturned} vs {brightest}");
+}
+
+/// A `.env`'s chain decoded (rows top to bottom, as the file's cube frame holds them).
+fn env_chain(path: &Path) -> (serde_json::Value, Vec<Cube>) {
+    let env = encode::env::read(&std::fs::read(path).unwrap()).unwrap();
+    let chain = env
+        .levels
+        .iter()
+        .enumerate()
+        .map(|(k, faces)| {
+            let n = env.width >> k;
+            Cube {
+                size: n,
+                data: faces
+                    .iter()
+                    .flat_map(|png| encode::env::decode_face(png, n).unwrap())
+                    .collect(),
+            }
+        })
+        .collect();
+    (env.manifest, chain)
+}
+
+#[test]
+fn babylon_env_holds_the_default_bake_mirrored_in_x_on_babylons_lod_to_1_px() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (def, bab) = (tmp.path().join("default"), tmp.path().join("babylon"));
+    let products = Products::SKYBOX | Products::SPECULAR | Products::IRRADIANCE;
+    small(Profile::Default)
+        .products(products)
+        .precision(Precision::Float32)
+        .out_dir(&def)
+        .run()
+        .unwrap();
+    let baked = small(Profile::Babylon)
+        .products(products)
+        .out_dir(&bab)
+        .run()
+        .unwrap();
+    let (env_manifest, chain) = env_chain(&bab.join("interior.env"));
+    // The chain reaches 1 px, each level at the roughness Babylon's lod reads it at.
+    let n = chain[0].size;
+    assert!(n.is_power_of_two());
+    assert_eq!(chain.len(), n.ilog2() as usize + 1);
+    assert_eq!(env_manifest["specular"]["lodGenerationScale"], 0.8);
+    let m = manifest(&bab);
+    let levels = m["products"]["specular"]["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), chain.len());
+    for (k, l) in levels.iter().enumerate() {
+        let r = l["roughness"].as_f64().unwrap();
+        assert_eq!(r as f32, babylon::roughness(k, chain.len()), "level {k}");
+        if k > 0 && r < 1.0 {
+            assert!(
+                (babylon::lod(r, n) - k as f64).abs() < 1e-3,
+                "level {k}: r {r}"
+            );
+        }
+    }
+    // Level 0 (the mirror) is the default bake's, seen at (-s.x, s.y, s.z), texel for texel
+    // as RGBD rounds it.
+    let def0 = &ktx2_cubes(&def.join("specular.ktx2"))[0];
+    assert_eq!(def0.size, n);
+    let mirrored = def0.reoriented(|s| Vec3::new(-s.x, s.y, s.z));
+    let differ = chain[0]
+        .data
+        .iter()
+        .zip(&mirrored.data)
+        .filter(|(a, b)| **a != encode::env::from_rgbd(encode::env::to_rgbd(**b).0))
+        .count();
+    assert_eq!(differ, 0, "level 0 texels that differ");
+    // Unmirrored, it would not match.
+    let off = chain[0]
+        .data
+        .iter()
+        .zip(&def0.data)
+        .filter(|(a, b)| (a[1] - b[1]).abs() > 0.05 * b[1].max(1e-3))
+        .count();
+    assert!(off > chain[0].data.len() / 10, "{off}");
+    // The polynomial, as Babylon's shader evaluates it, fits the irradiance cube as SH9 does.
+    let sh = baked.manifest.unwrap().products.sh9.unwrap().sh;
+    let p = babylon::polynomial(&sh);
+    let irr = &ktx2_cubes(&def.join("irradiance.ktx2"))[0];
+    let ours = sh_error(irr, |d| iblbake::sh::evaluate(&sh.irradiance, d));
+    let irr_babylon = irr.reoriented(|s| Vec3::new(-s.x, s.y, s.z));
+    let theirs = sh_error(&irr_babylon, |d| babylon::evaluate(&p, d));
+    let unmirrored = sh_error(irr, |d| babylon::evaluate(&p, d));
+    assert!((theirs - ours).abs() < 1e-3 * ours, "{theirs} vs {ours}");
+    assert!(unmirrored > 3.0 * ours, "{unmirrored} vs {ours}");
+    assert!(
+        m["conventions"]["cube_orientation"]
+            .as_str()
+            .unwrap()
+            .starts_with("C(s) = L(-s.x, s.y, s.z)"),
+        "{}",
+        m["conventions"]
+    );
+}
+
+#[test]
+fn info_reads_a_babylon_env_and_refuses_one_with_a_damaged_face_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("b");
+    small(Profile::Babylon)
+        .products(Products::SPECULAR)
+        .out_dir(&out)
+        .run()
+        .unwrap();
+    let file = out.join("interior.env");
+    let info = |path: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_iblbake"))
+            .arg("info")
+            .arg(path)
+            .output()
+            .unwrap()
+    };
+    let ok = info(&file);
+    assert!(ok.status.success());
+    let text = String::from_utf8(ok.stdout).unwrap();
+    for needle in [
+        "Babylon .env, version 2",
+        "lodGenerationScale 0.8",
+        "level 8: 1 px",
+        "polynomial xx",
+    ] {
+        assert!(text.contains(needle), "missing '{needle}' in:\n{text}");
+    }
+    // One byte changed inside a face's compressed data: its PNG checksum catches it.
+    let mut bytes = std::fs::read(&file).unwrap();
+    let env = encode::env::read(&bytes).unwrap();
+    let first = &env.levels[1][2];
+    let at = bytes
+        .windows(first.len())
+        .position(|w| w == &first[..])
+        .unwrap()
+        + first.len() / 2;
+    bytes[at] ^= 0x10;
+    let bad = tmp.path().join("bad.env");
+    std::fs::write(&bad, &bytes).unwrap();
+    let err = info(&bad);
+    assert!(!err.status.success());
+    let msg = String::from_utf8(err.stderr).unwrap();
+    assert!(
+        msg.contains("bad.env") && msg.contains("level 1, face 2"),
+        "{msg}"
+    );
+    assert_eq!(msg.trim_end().lines().count(), 1, "{msg}");
 }

@@ -3,7 +3,9 @@
 //! a level, from the finest level down to 1 px. Each face is RGBD as Babylon's `toRGBD` and
 //! `fromRGBD` shaders define it: `D = floor(max(255 / max(r, g, b), 1)) / 255` in alpha and
 //! `(c D)^(1/2.2)` in the colour channels, decoded as `rgb^2.2 / D`, so values up to 255 are
-//! kept and larger ones are clamped (and counted).
+//! kept and larger ones are clamped (and counted). Each image holds its face bottom row
+//! first: Babylon uploads the images flipped (`invertY`), so a face stored top row first
+//! shows upside down (a render in Babylon shows it; `cargo xtask renders`).
 //!
 //! This is the container only; how an engine profile orients the faces and which roughness
 //! each level holds is the profile's business.
@@ -14,6 +16,12 @@ use image::ImageEncoder as _;
 
 /// The magic bytes that open a `.env` file.
 pub const MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
+
+#[cfg(test)]
+#[test]
+fn info_recognises_the_same_magic() {
+    assert_eq!(MAGIC, crate::info::ENV_MAGIC);
+}
 
 /// Babylon's gamma for RGBD's colour channels.
 const GAMMA: f32 = 2.2;
@@ -67,10 +75,16 @@ pub fn encode(
         let n = cube.size;
         for face in 0..6 {
             let mut rgba = Vec::with_capacity(n * n * 4);
-            for t in &cube.data[face * n * n..(face + 1) * n * n] {
-                let (p, c) = to_rgbd(*t);
-                clamped += c as u64;
-                rgba.extend_from_slice(&p);
+            // Bottom row first: Babylon uploads each image flipped (`invertY`).
+            for row in cube.data[face * n * n..(face + 1) * n * n]
+                .chunks(n.max(1))
+                .rev()
+            {
+                for t in row {
+                    let (p, c) = to_rgbd(*t);
+                    clamped += c as u64;
+                    rgba.extend_from_slice(&p);
+                }
             }
             let mut png = Vec::new();
             image::codecs::png::PngEncoder::new(&mut png)
@@ -183,7 +197,7 @@ pub fn read(bytes: &[u8]) -> std::result::Result<EnvFile, String> {
     })
 }
 
-/// Decodes one RGBD PNG face of `n x n` texels to linear radiance.
+/// Decodes one RGBD PNG face of `n x n` texels to linear radiance, rows top to bottom.
 pub fn decode_face(png: &[u8], n: usize) -> std::result::Result<Vec<[f32; 3]>, String> {
     let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
         .map_err(|e| format!("a .env face is not a PNG: {e}"))?
@@ -195,7 +209,9 @@ pub fn decode_face(png: &[u8], n: usize) -> std::result::Result<Vec<[f32; 3]>, S
             img.height()
         ));
     }
-    Ok(img.pixels().map(|p| from_rgbd(p.0)).collect())
+    let rows: Vec<[f32; 3]> = img.pixels().map(|p| from_rgbd(p.0)).collect();
+    // The image holds the face bottom row first (see [`encode`]).
+    Ok(rows.chunks(n.max(1)).rev().flatten().copied().collect())
 }
 
 #[cfg(test)]

@@ -60,5 +60,6 @@ pub fn cube_file(product: &str, name: &str, opts: &Options) -> CubeFile {
         container: Container::Ktx2,
         first_level_only: false,
         key_values: Vec::new(),
+        polynomial: None,
     }
 }

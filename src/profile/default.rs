@@ -25,5 +25,6 @@ pub fn cube_file(product: &str) -> CubeFile {
         container: Container::Ktx2,
         first_level_only: false,
         key_values: Vec::new(),
+        polynomial: None,
     }
 }

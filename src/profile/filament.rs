@@ -111,6 +111,7 @@ pub fn cube_file(product: &str, name: &str, sh: Option<&Sh9>) -> CubeFile {
         container: Container::Ktx1,
         first_level_only,
         key_values,
+        polynomial: None,
     }
 }
 

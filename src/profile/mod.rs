@@ -2,11 +2,13 @@
 //! engine, each owning all of that engine's conventions:
 //! - [`default`]: CONVENTIONS.md as it stands (KTX2 and EXR, `C(s) = L(s)`, linear roughness);
 //! - [`bevy`]: what Bevy's KTX2 loader and `EnvironmentMapLight` read;
-//! - [`filament`]: a drop-in for `cmgen --deploy -f ktx` (KTX1, `sh.txt`).
+//! - [`filament`]: a drop-in for `cmgen --deploy -f ktx` (KTX1, `sh.txt`);
+//! - [`babylon`]: Babylon.js' `.env` (RGBD PNG faces, its spherical polynomial).
 //!
 //! Products are computed in the world frame; a profile reorients and names them only when
 //! they are encoded, and bake.json records the profile by name with every convention it set.
 
+pub mod babylon;
 pub mod bevy;
 pub mod default;
 pub mod filament;
@@ -32,6 +34,8 @@ pub enum Profile {
     Bevy,
     /// Filament: `cmgen --deploy -f ktx` files (KTX1 R11F_G11F_B10F, `sh.txt`).
     Filament,
+    /// Babylon.js: a `.env` (RGBD PNG chain to 1 px, `C(s) = L(-s.x, s.y, s.z)`, log2 lod).
+    Babylon,
 }
 
 /// The container a cube product is written in.
@@ -41,6 +45,8 @@ pub enum Container {
     Ktx2,
     /// KTX 1.1.
     Ktx1,
+    /// Babylon.js `.env` (version 2).
+    Env,
 }
 
 /// Where and how one cube product is written under a profile.
@@ -54,6 +60,8 @@ pub struct CubeFile {
     pub first_level_only: bool,
     /// Key/value pairs the engine reads from the file (Filament's `sh`).
     pub key_values: Vec<(&'static str, String)>,
+    /// The irradiance as Babylon's spherical polynomial, which a `.env` carries.
+    pub polynomial: Option<[[f64; 3]; 9]>,
 }
 
 /// A file a profile adds beside the products (Filament's `sh.txt`).
@@ -73,6 +81,7 @@ impl Profile {
             Profile::Default => "default",
             Profile::Bevy => "bevy",
             Profile::Filament => "filament",
+            Profile::Babylon => "babylon",
         }
     }
 
@@ -83,6 +92,7 @@ impl Profile {
             Profile::Default => s,
             Profile::Bevy => bevy::world_dir(s),
             Profile::Filament => filament::world_dir(s),
+            Profile::Babylon => babylon::world_dir(s),
         }
     }
 
@@ -93,6 +103,7 @@ impl Profile {
             Profile::Default => w,
             Profile::Bevy => bevy::engine_dir(w),
             Profile::Filament => filament::engine_dir(w),
+            Profile::Babylon => babylon::engine_dir(w),
         }
     }
 
@@ -102,6 +113,7 @@ impl Profile {
             Profile::Default => default::ORIENTATION,
             Profile::Bevy => bevy::ORIENTATION,
             Profile::Filament => filament::ORIENTATION,
+            Profile::Babylon => babylon::ORIENTATION,
         }
     }
 
@@ -110,6 +122,7 @@ impl Profile {
         match self {
             Profile::Default | Profile::Bevy => default::roughness(k, levels),
             Profile::Filament => filament::roughness(k, levels),
+            Profile::Babylon => babylon::roughness(k, levels),
         }
     }
 
@@ -119,6 +132,7 @@ impl Profile {
             Profile::Default => default::ROUGHNESS_MAPPING,
             Profile::Bevy => bevy::ROUGHNESS_MAPPING,
             Profile::Filament => filament::ROUGHNESS_MAPPING,
+            Profile::Babylon => babylon::ROUGHNESS_MAPPING,
         }
     }
 
@@ -127,6 +141,7 @@ impl Profile {
         match self {
             Profile::Default | Profile::Bevy => default::SMALLEST_LEVEL,
             Profile::Filament => filament::SMALLEST_LEVEL,
+            Profile::Babylon => babylon::SMALLEST_LEVEL,
         }
     }
 
@@ -136,6 +151,7 @@ impl Profile {
             Profile::Default => (Precision::Half, None),
             Profile::Bevy => bevy::DEFAULT_ENCODING,
             Profile::Filament => filament::DEFAULT_ENCODING,
+            Profile::Babylon => babylon::DEFAULT_ENCODING,
         }
     }
 
@@ -146,6 +162,7 @@ impl Profile {
             Profile::Default => Ok(()),
             Profile::Bevy => bevy::check(opts),
             Profile::Filament => filament::check(opts),
+            Profile::Babylon => babylon::check(opts),
         }
     }
 
@@ -163,7 +180,7 @@ impl Profile {
                 .to_string()
         };
         match self {
-            Profile::Default | Profile::Bevy => stem(input),
+            Profile::Default | Profile::Bevy | Profile::Babylon => stem(input),
             Profile::Filament => {
                 let abs = std::path::absolute(out_dir).unwrap_or_else(|_| out_dir.to_path_buf());
                 stem(&abs)
@@ -183,13 +200,14 @@ impl Profile {
             Profile::Default => default::cube_file(product),
             Profile::Bevy => bevy::cube_file(product, name, opts),
             Profile::Filament => filament::cube_file(product, name, sh),
+            Profile::Babylon => babylon::cube_file(product, name, sh),
         }
     }
 
     /// Files the engine reads beside the cubes.
     pub fn extra_files(self, sh: Option<&Sh9>) -> Vec<ExtraFile> {
         match self {
-            Profile::Default | Profile::Bevy => Vec::new(),
+            Profile::Default | Profile::Bevy | Profile::Babylon => Vec::new(),
             Profile::Filament => filament::extra_files(sh),
         }
     }

@@ -31,7 +31,8 @@ fn chromium() -> Option<String> {
     None
 }
 
-fn install() -> Result<String, String> {
+/// Chromium's command, installing Debian's `chromium` when it is missing.
+pub fn install() -> Result<String, String> {
     if let Some(c) = chromium() {
         return Ok(c);
     }
@@ -52,7 +53,9 @@ fn install() -> Result<String, String> {
     chromium().ok_or_else(|| "chromium is still not on PATH".into())
 }
 
-fn headless(exe: &str, page: &Path, extra: &[&str]) -> Result<Vec<u8>, String> {
+/// Runs Chromium headless on `page` with software WebGL2 (SwiftShader), until the page has
+/// been idle for `budget_ms` of virtual time; returns its stdout.
+pub fn headless(exe: &str, page: &Path, budget_ms: u64, extra: &[&str]) -> Result<Vec<u8>, String> {
     let o = Command::new(exe)
         .args([
             "--headless",
@@ -61,8 +64,8 @@ fn headless(exe: &str, page: &Path, extra: &[&str]) -> Result<Vec<u8>, String> {
             "--enable-unsafe-swiftshader",
             "--window-size=800,700",
             "--hide-scrollbars",
-            "--virtual-time-budget=20000",
         ])
+        .arg(format!("--virtual-time-budget={budget_ms}"))
         .args(extra)
         .arg(format!("file://{}", page.display()))
         .output()
@@ -100,7 +103,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let products = preview::Products::read(&bake).map_err(|e| e.to_string())?;
     let page = work.join("view.html");
     std::fs::write(&page, preview::viewer::html(&products)?).map_err(|e| e.to_string())?;
-    let dom = String::from_utf8_lossy(&headless(&exe, &page, &["--dump-dom"])?).into_owned();
+    let dom =
+        String::from_utf8_lossy(&headless(&exe, &page, 20_000, &["--dump-dom"])?).into_owned();
     let status = dom
         .split("<div id=\"status\">")
         .nth(1)
@@ -113,7 +117,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ));
     }
     let shot = work.join("view.png");
-    headless(&exe, &page, &[&format!("--screenshot={}", shot.display())])?;
+    headless(
+        &exe,
+        &page,
+        20_000,
+        &[&format!("--screenshot={}", shot.display())],
+    )?;
     let img = image::open(&shot)
         .map_err(|e| format!("{}: {e}", shot.display()))?
         .to_rgb8();

@@ -1,15 +1,16 @@
 //! `cargo xtask engines` (part of `cargo xtask test`): the engines' own loaders read a bake.
-//! Bakes `fixtures/sunrise.exr` six ways into `target/engine-check/` (default; bevy, with
-//! and without zstd, and as B10G11R11 and BC6H; filament into a directory named `sunrise`, as `cmgen --deploy` names its
-//! files), then runs
+//! Bakes `fixtures/sunrise.exr` seven ways into `target/engine-check/` (default; bevy, with
+//! and without zstd, and as B10G11R11 and BC6H; babylon; filament into a directory named
+//! `sunrise`, as `cmgen --deploy` names its files), then runs
 //! - `engines/bevy-check` (a crate on `bevy_image` with `ktx2` + `zstd_rust`): Bevy's KTX2
 //!   loader on every file of the bevy bakes (RGB9E5, B10G11R11 and BC6H, each with zstd);
 //! - `engines/node/check.mjs` (npm `filament`, `ktx-parse`, `zstddec`, installed into
 //!   `target/node-engines`): Filament's `Ktx1Bundle` on every KTX1 file, and every zstd level
 //!   inflated by an independent decoder;
 //! - `engines/node/babylon-env-check.mjs` (npm `@babylonjs/core`): Babylon's own `.env`
-//!   reader on the container `iblbake::encode::env` writes (the sunrise skybox at 64 px, its
-//!   chain to 1 px). There is no Babylon profile yet (#28): this holds the container only.
+//!   reader on the `--profile babylon` bake's `.env` and on a bare container
+//!   `iblbake::encode::env` writes (the sunrise skybox at 64 px, its chain to 1 px). That
+//!   Babylon draws the profile's files as the CPU predicts is `cargo xtask renders`.
 
 use crate::root;
 use iblbake::{Bake, Precision, Profile};
@@ -56,6 +57,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
     bake(&packed, Profile::Bevy, None, Some(Precision::B10g11r11))?;
     bake(&blocks, Profile::Bevy, None, Some(Precision::Bc6h))?;
     bake(&filament, Profile::Filament, None, None)?;
+    let babylon = work.join("babylon");
+    bake(&babylon, Profile::Babylon, None, None)?;
 
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     crate::run_command(
@@ -69,12 +72,32 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .env("CARGO_TARGET_DIR", root().join("target/bevy-check")),
     )?;
 
-    let node = root().join("target").join("node-engines");
-    std::fs::create_dir_all(&node).map_err(|e| e.to_string())?;
+    let node = node_engines()?;
     // The .env container, from the sunrise skybox at 64 px and its box-filtered chain to 1 px
     // (a container check: the polynomial's numbers are placeholders, not an irradiance).
     let env_file = work.join("sunrise-container.env");
     write_env_container(&env_file)?;
+    crate::run_command(
+        "Filament's Ktx1Bundle and ktx-parse + zstddec (engines/node/check.mjs)",
+        Command::new("node")
+            .arg("check.mjs")
+            .args([&filament, &default, &bevy, &plain, &packed, &blocks])
+            .current_dir(&node),
+    )?;
+    crate::run_command(
+        "Babylon.js' .env reader (engines/node/babylon-env-check.mjs)",
+        Command::new("node")
+            .arg("babylon-env-check.mjs")
+            .arg(&env_file)
+            .arg(babylon.join("sunrise.env"))
+            .current_dir(&node),
+    )
+}
+
+/// `target/node-engines`, with `engines/node`'s scripts and its npm packages installed.
+pub fn node_engines() -> Result<std::path::PathBuf, String> {
+    let node = root().join("target").join("node-engines");
+    std::fs::create_dir_all(&node).map_err(|e| e.to_string())?;
     for f in ["package.json", "check.mjs", "babylon-env-check.mjs"] {
         std::fs::copy(root().join("engines/node").join(f), node.join(f))
             .map_err(|e| format!("{f}: {e}"))?;
@@ -90,20 +113,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 .current_dir(&node),
         )?;
     }
-    crate::run_command(
-        "Filament's Ktx1Bundle and ktx-parse + zstddec (engines/node/check.mjs)",
-        Command::new("node")
-            .arg("check.mjs")
-            .args([&filament, &default, &bevy, &plain, &packed, &blocks])
-            .current_dir(&node),
-    )?;
-    crate::run_command(
-        "Babylon.js' .env reader (engines/node/babylon-env-check.mjs)",
-        Command::new("node")
-            .arg("babylon-env-check.mjs")
-            .arg(&env_file)
-            .current_dir(&node),
-    )
+    Ok(node)
 }
 
 /// Writes sunrise's 64-px skybox and its chain to 1 px as a `.env` container to `path`.

@@ -16,6 +16,7 @@ mod golden;
 mod mutants;
 mod oiio;
 mod peers;
+mod renders;
 mod sheets;
 mod slurm;
 mod test;
@@ -42,10 +43,11 @@ fn main() {
         Some("slurm") => slurm::run(&args[1..]),
         Some("browser") => browser::run(&args[1..]),
         Some("sheets") => sheets::run(&args[1..]),
+        Some("renders") => renders::run(&args[1..]),
         Some("claims") => claims::run(&args[1..]),
         Some("mutants") => mutants::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | mutants [--shard K/N] [--wide] | fuzz [--seconds N] [--targets a,b]>"
+            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | renders [--json FILE] | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | mutants [--shard K/N] [--wide] | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };

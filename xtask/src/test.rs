@@ -2,7 +2,8 @@
 //! (`cargo xtask claims`), clippy with warnings
 //! denied, every test of the workspace in release (the brute-force references are heavy),
 //! then the OpenImageIO comparison (`cargo xtask oiio`) and the engines' own loaders
-//! (`cargo xtask engines`) and the viewer page in headless Chromium (`cargo xtask browser`).
+//! (`cargo xtask engines`), the viewer page in headless Chromium (`cargo xtask browser`) and
+//! the engines' renders of a bake (`cargo xtask renders`).
 //! `cargo xtask slurm` is not part of it (it installs packages and starts daemons): one line
 //! says so. It ends with a summary: what ran, and every check that could not run here with
 //! its reason (tests record theirs in target/tmp/skipped.log); under `CI` a skip fails.
@@ -56,13 +57,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .map(|l| format!("test {l}"))
         .collect();
     // The outputs measured by OpenImageIO (installs it under target/ on first use).
-    let checks: [(&str, Check); 3] = [
+    let checks: [(&str, Check); 4] = [
         ("oiio", crate::oiio::run),
         // The engines' own loaders on profile bakes (builds bevy_image, installs npm filament).
         ("engines", crate::engines::run),
         // The viewer page in headless Chromium (installs Debian's chromium; skipped in one
         // line where it cannot be installed).
         ("browser", crate::browser::run),
+        // Babylon.js renders a --profile babylon bake in headless Chromium.
+        ("renders", crate::renders::run),
     ];
     for (name, check) in checks {
         println!("==> cargo xtask {name}");
