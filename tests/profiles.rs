@@ -514,7 +514,7 @@ fn env_chain(path: &Path) -> (serde_json::Value, Vec<Cube>) {
 }
 
 #[test]
-fn babylon_env_holds_the_default_bake_mirrored_in_x_on_babylons_lod_to_1_px() {
+fn babylon_env_holds_the_default_bake_with_x_and_z_swapped_on_babylons_lod_to_1_px() {
     let tmp = tempfile::tempdir().unwrap();
     let (def, bab) = (tmp.path().join("default"), tmp.path().join("babylon"));
     let products = Products::SKYBOX | Products::SPECULAR | Products::IRRADIANCE;
@@ -548,11 +548,11 @@ fn babylon_env_holds_the_default_bake_mirrored_in_x_on_babylons_lod_to_1_px() {
             );
         }
     }
-    // Level 0 (the mirror) is the default bake's, seen at (-s.x, s.y, s.z), texel for texel
+    // Level 0 (the mirror) is the default bake's, seen at (s.z, s.y, s.x), texel for texel
     // as RGBD rounds it.
     let def0 = &ktx2_cubes(&def.join("specular.ktx2"))[0];
     assert_eq!(def0.size, n);
-    let mirrored = def0.reoriented(|s| Vec3::new(-s.x, s.y, s.z));
+    let mirrored = def0.reoriented(|s| Vec3::new(s.z, s.y, s.x));
     let differ = chain[0]
         .data
         .iter()
@@ -573,7 +573,7 @@ fn babylon_env_holds_the_default_bake_mirrored_in_x_on_babylons_lod_to_1_px() {
     let p = babylon::polynomial(&sh);
     let irr = &ktx2_cubes(&def.join("irradiance.ktx2"))[0];
     let ours = sh_error(irr, |d| iblbake::sh::evaluate(&sh.irradiance, d));
-    let irr_babylon = irr.reoriented(|s| Vec3::new(-s.x, s.y, s.z));
+    let irr_babylon = irr.reoriented(|s| Vec3::new(s.z, s.y, s.x));
     let theirs = sh_error(&irr_babylon, |d| babylon::evaluate(&p, d));
     let unmirrored = sh_error(irr, |d| babylon::evaluate(&p, d));
     assert!((theirs - ours).abs() < 1e-3 * ours, "{theirs} vs {ours}");
@@ -582,7 +582,7 @@ fn babylon_env_holds_the_default_bake_mirrored_in_x_on_babylons_lod_to_1_px() {
         m["conventions"]["cube_orientation"]
             .as_str()
             .unwrap()
-            .starts_with("C(s) = L(-s.x, s.y, s.z)"),
+            .starts_with("C(s) = L(s.z, s.y, s.x)"),
         "{}",
         m["conventions"]
     );

@@ -9,11 +9,13 @@
 //!   `lodGenerationScale`, `o = 0`), so level `k` holds the roughness whose lod is `k`:
 //!   `r_k = sqrt(2^(k/s) / N - 0.0005)` up to 1, and level 0 the mirror. `s = 0.8`, the scale
 //!   Babylon's own `.env` files carry (its reader's value when the manifest has none).
-//! - Orientation: Babylon's shader looks the cube up with the reflected direction in its
-//!   left-handed world (no flip unless `invertZ` or a right-handed scene), and its glTF
-//!   loader places a glTF (right-handed, our frame) point `(x, y, z)` at `(-x, y, z)`. So the
-//!   file holds `C(s) = L(-s.x, s.y, s.z)`: the +X and -X faces swapped, every face mirrored.
-//!   `cargo xtask renders` proves it by a render in Babylon itself.
+//! - Orientation: as Babylon's own route shows the same HDRI (`HDRCubeTexture`, prefiltered
+//!   at load), so that swapping it for this file turns nothing: at its lookup `s` (the
+//!   reflected direction in its left-handed world; no flip unless `invertZ` or a right-handed
+//!   scene) it shows `L(s.z, s.y, s.x)`, the panorama's centre straight ahead (+Z) of its
+//!   default camera. The file holds `C(s) = L(s.z, s.y, s.x)`. glTF content (which Babylon's
+//!   loader places at `(-x, y, z)`) then sees the world turned 90 degrees about +Y, as with
+//!   Babylon's own route. `cargo xtask renders` proves both in Babylon itself.
 //! - Diffuse: the manifest's polynomial `x y z xx yy zz yz zx xy`, chosen so that what
 //!   Babylon's default PBR path makes of it (harmonics, [`evaluate`]) is `E / pi` in the lookup
 //!   frame at the normal.
@@ -26,7 +28,7 @@ use crate::products::sh9::Sh9;
 use glam::{DVec3, Vec3};
 
 /// bake.json's statement of the orientation.
-pub const ORIENTATION: &str = "C(s) = L(-s.x, s.y, s.z): a left-handed Babylon scene with glTF content (its loader maps (x, y, z) to (-x, y, z)); +X/-X swapped, faces mirrored";
+pub const ORIENTATION: &str = "C(s) = L(s.z, s.y, s.x): as Babylon's own HDRCubeTexture shows the HDRI in a left-handed scene (panorama centre on +Z)";
 
 /// bake.json's statement of the roughness mapping.
 pub const ROUGHNESS_MAPPING: &str = "babylon: r_k = sqrt(min(2^(k / 0.8) / N, 1) - 0.0005), r_0 = 0: the inverse of lod = 0.8 log2(N (r^2 + 0.0005)), N the face width";
@@ -45,12 +47,12 @@ pub const DEFAULT_ENCODING: (Precision, Option<i32>) = (Precision::Half, None);
 
 /// The world direction Babylon shows at lookup `s`.
 pub fn world_dir(s: Vec3) -> Vec3 {
-    Vec3::new(-s.x, s.y, s.z)
+    Vec3::new(s.z, s.y, s.x)
 }
 
-/// Where Babylon shows world direction `w`: the glTF loader's `(-x, y, z)`.
+/// Where Babylon shows world direction `w` ([`world_dir`] is its own inverse).
 pub fn engine_dir(w: DVec3) -> DVec3 {
-    DVec3::new(-w.x, w.y, w.z)
+    DVec3::new(w.z, w.y, w.x)
 }
 
 /// Babylon's lod of perceptual roughness `r` on a chain whose finest face is `n` px wide.
@@ -144,7 +146,7 @@ const FROM_POLYNOMIAL: [f64; 6] = [0.376127, 0.376126, 0.977204, 1.16538, 1.3456
 /// `preScaleForRendering`) and evaluates those (`computeEnvironmentIrradiance` under
 /// `SPHERICAL_HARMONICS`), so this inverts that map exactly; [`evaluate`] is the map itself.
 pub fn polynomial(sh: &Sh9) -> [[f64; 3]; 9] {
-    let c = crate::sh::reoriented(&sh.irradiance, |s: DVec3| DVec3::new(-s.x, s.y, s.z));
+    let c = crate::sh::reoriented(&sh.irradiance, engine_dir);
     let [a0, a1, b1, b2, c0, c1] = FROM_POLYNOMIAL;
     let pi = std::f64::consts::PI;
     let mut p = [[0.0; 3]; 9];
@@ -240,8 +242,8 @@ mod tests {
                 t.sin() * (0.3 * t).sin(),
             )
             .normalize();
-            // The shader's lookup direction s shows the world's direction (-s.x, s.y, s.z).
-            let want = crate::sh::evaluate(&irradiance, DVec3::new(-s.x, s.y, s.z));
+            // The shader's lookup direction s shows the world's direction (s.z, s.y, s.x).
+            let want = crate::sh::evaluate(&irradiance, DVec3::new(s.z, s.y, s.x));
             let got = evaluate(&p, s);
             for c in 0..3 {
                 assert!(

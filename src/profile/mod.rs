@@ -34,7 +34,7 @@ pub enum Profile {
     Bevy,
     /// Filament: `cmgen --deploy -f ktx` files (KTX1 R11F_G11F_B10F, `sh.txt`).
     Filament,
-    /// Babylon.js: a `.env` (RGBD PNG chain to 1 px, `C(s) = L(-s.x, s.y, s.z)`, log2 lod).
+    /// Babylon.js: a `.env` (RGBD PNG chain to 1 px, `C(s) = L(s.z, s.y, s.x)`, log2 lod).
     Babylon,
 }
 

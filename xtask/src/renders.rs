@@ -1,51 +1,119 @@
 //! `cargo xtask renders [--json FILE]` (part of `cargo xtask test`; one line says it was
-//! skipped where Chromium cannot be installed): engines render a bake. Today: Babylon.js
+//! skipped where Chromium cannot be installed): an engine renders a bake. Today: Babylon.js
 //! (npm `@babylonjs/core`, in headless Chromium on SwiftShader's WebGL2) draws a grid of
-//! spheres lit only by a `--profile babylon` bake of `fixtures/sunrise.exr`
-//! (`engines/web/babylon-render.html`), and hands back, per pixel, the shaded colour and the
-//! normal and position it shaded with. The CPU then renders Babylon's own lookup at those
-//! normals from the bake's files: the reflected direction `reflect(p - eye, n)` in Babylon's
-//! world, the cube read there through the GL face table, trilinearly at
-//! `lod = 0.8 log2(N (r^2 + 0.0005))` (metal rows), and the spherical polynomial at `n`
-//! (diffuse rows).
+//! spheres lit only by the environment (`engines/web/babylon-render.html`) three ways:
+//! - (a) from a `--profile babylon` bake of `fixtures/sunrise.exr` (its `.env`);
+//! - (b) from Babylon's own route: `HDRCubeTexture` prefiltering the same HDRI on the GPU at
+//!   load (256 px, with its harmonics);
+//! - (c) the truth: the brute force of the same spheres from the source
+//!   (`iblbake::preview::reference`, single scattering), at the normals and view directions
+//!   Babylon shaded with.
 //!
-//! The materials isolate those terms: a white metal (`metallic` 1, F0 = F90 = 1, where
-//! Babylon's `(F90 - F0) A + F0 B` times its energy-conservation factor `1 + F0 (1/B - 1)` is
-//! exactly 1, so the sphere shows the prefiltered radiance), and a white diffuse surface
-//! (`metallic` 0, `metallicF0Factor` 0: no specular at all), both with radiance and horizon
-//! occlusion off, lit at `EXPOSURE` (environmentIntensity), image processing left to a
-//! post-process that is never attached (linear output, no clamp), into float render targets.
+//! The page hands back, per pixel, the shaded colour, the normal and position it shaded with,
+//! and Babylon's own BRDF lookup there. The CPU then renders Babylon's lookup from the bake's
+//! files at those pixels: the reflected direction `reflect(p - eye, n)` in Babylon's world,
+//! the cube read there through the GL face table, trilinearly at
+//! `lod = 0.8 log2(N (r^2 + 0.0005))`, times Babylon's BRDF term (metal rows), and the
+//! spherical polynomial as Babylon evaluates it at `n` (diffuse rows). Route (a) must match
+//! it; the same render from a mirrored file (x flipped) and from one turned 90 degrees about
+//! +Y must not: that proves the orientation, the lod and the polynomial in Babylon's real
+//! shader.
 //!
-//! The same render from a mirrored file (x flipped) and from one turned 90 degrees about +Y
-//! must fail the match: that proves the orientation in Babylon's real shader.
+//! The materials isolate those terms: a white metal (`metallic` 1, F0 = F90 = 1, so Babylon's
+//! `(F90 - F0) A + F0 B` is its LUT's `B` channel), and a white diffuse surface (`metallic`
+//! 0, `metallicF0Factor` 0: no specular at all), lit at `EXPOSURE` (environmentIntensity),
+//! image processing left to a post-process that is never attached (linear output, no clamp),
+//! into float render targets. Turned off, as terms the CPU render and the truth lack: radiance
+//! and horizon occlusion, `mixIblRadianceWithIrradiance`, and the multiple-scattering energy
+//! compensation. One sample at each pixel centre: the CPU render and the truth shade the same
+//! pixel centres at the normals the GPU interpolated there, so the match needs no
+//! supersampling.
 
 use crate::root;
 use base64::Engine as _;
 use glam::Vec3;
 use iblbake::cube::{Cube, SeamlessChain};
 use iblbake::encode::env;
+use iblbake::preview::reference::Source;
 use iblbake::profile::babylon;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// Pixels per sphere cell (one sample at each pixel centre: the CPU render shades the same
-/// pixel centres, at the normals the GPU interpolated there, so no supersampling is needed
-/// for this match).
+/// Pixels per sphere cell.
 const CELL: usize = 64;
 /// environmentIntensity: keeps the clamped sun (255 in RGBD) well inside float range.
 const EXPOSURE: f32 = 0.1;
 const COLUMNS: usize = 11;
-/// (name, metallic, metallicF0Factor).
-const ROWS: [(&str, f32, f32); 2] = [("metal", 1.0, 1.0), ("diffuse", 0.0, 0.0)];
+/// Sphere centres' spacing in world units (the page's `SPACING`).
+const SPACING: f32 = 2.5;
+/// A row of spheres: its name, Babylon's `metallic` and `metallicF0Factor`, and its linear
+/// albedo.
+struct Row {
+    name: &'static str,
+    metallic: f32,
+    f0_factor: f32,
+    albedo: [f32; 3],
+}
+
+/// The white metal's row (its r = 0 sphere is a mirror).
+const METAL_ROW: usize = 2;
+
+/// The issue's three materials, and a diffuse-only one that isolates the polynomial.
+const ROWS: [Row; 4] = [
+    Row {
+        name: "dielectric",
+        metallic: 0.0,
+        f0_factor: 1.0,
+        albedo: [1.0; 3],
+    },
+    Row {
+        name: "gold",
+        metallic: 1.0,
+        f0_factor: 1.0,
+        albedo: [1.0, 0.766, 0.336],
+    },
+    Row {
+        name: "metal",
+        metallic: 1.0,
+        f0_factor: 1.0,
+        albedo: [1.0; 3],
+    },
+    Row {
+        name: "diffuse",
+        metallic: 0.0,
+        f0_factor: 0.0,
+        albedo: [1.0; 3],
+    },
+];
+
+impl Row {
+    /// Babylon's F0 and F90 (metallic workflow, glTF specular model, `specularWeight` the
+    /// F0 factor, F90 scale 1) and its diffuse albedo `albedo (1 - 0.04 F0factor)
+    /// (1 - metallic)`.
+    fn terms(&self) -> ([f32; 3], f32, [f32; 3]) {
+        let dielectric = 0.04 * self.f0_factor;
+        let f0 = self
+            .albedo
+            .map(|a| dielectric + (a - dielectric) * self.metallic);
+        let f90 = self.f0_factor;
+        let diffuse = self
+            .albedo
+            .map(|a| a * (1.0 - dielectric) * (1.0 - self.metallic));
+        (f0, f90, diffuse)
+    }
+}
 
 /// A sphere's relative RMS difference per pixel from the CPU render (RMS of the luminance
-/// difference over the sphere's pixels, over the CPU render's mean luminance). The GPU holds
-/// the expanded cube in half floats (2^-11 relative rounding, at most 4.9e-4) and filters with
-/// its own fixed-point weights (8 bits of sub-texel position allowed by GL, up to 1/512 of a
-/// texel step of contrast); the polynomial is evaluated per vertex and interpolated (128
-/// segments). Measured on a correct file: up to MEASURED in the note of docs/engines.md; the
-/// bound is what a wrong orientation must exceed by far.
+/// difference over the sphere's pixels, over the CPU render's mean luminance). Sources of a
+/// difference on a correct file: the GPU holds the expanded cube in half floats (2^-11
+/// relative rounding) and filters with its own fixed-point weights, which at the 1- and 2-px
+/// levels a rough sphere reads are a large share of a texel; the polynomial is evaluated per
+/// vertex and interpolated (128 segments). Measured on a correct file: at most 0.75 % (white
+/// metal, r = 1) and 0.43 % (diffuse); the bound is 2.5x that, and a wrong orientation is
+/// measured at about 1000 %.
 const MATCH_RMS: f64 = 0.02;
-/// A sphere's relative mean difference from the CPU render.
+/// A sphere's relative mean difference from the CPU render: measured at most 0.06 % (the
+/// per-vertex polynomial), bound 8x that.
 const MATCH_MEAN: f64 = 0.005;
 
 struct Image {
@@ -55,6 +123,15 @@ struct Image {
     shaded: Vec<[f32; 4]>,
     normal: Vec<[f32; 4]>,
     position: Vec<[f32; 4]>,
+    brdf: Vec<[f32; 4]>,
+}
+
+/// The sphere (row, column) a pixel shaded at `p` belongs to.
+fn sphere_of(p: Vec3) -> Option<(usize, usize)> {
+    let col = (p.x / SPACING).round();
+    let row = (-p.y / SPACING).round();
+    ((0.0..COLUMNS as f32).contains(&col) && (0.0..ROWS.len() as f32).contains(&row))
+        .then_some((row as usize, col as usize))
 }
 
 fn floats(b64: &serde_json::Value) -> Result<Vec<[f32; 4]>, String> {
@@ -64,19 +141,26 @@ fn floats(b64: &serde_json::Value) -> Result<Vec<[f32; 4]>, String> {
     Ok(bytes
         .chunks_exact(16)
         .map(|c| {
-            let f =
-                |k: usize| f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
-            [f(0), f(1), f(2), f(3)]
+            std::array::from_fn(|k| {
+                f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]])
+            })
         })
         .collect())
 }
 
-/// Renders the grid in Babylon with `env_file`.
-fn render(exe: &str, work: &Path, env_file: &Path, tag: &str) -> Result<Image, String> {
+/// Renders the grid in Babylon from `file` (`route`: "env" for a `.env`, "hdr" for Babylon's
+/// own prefiltering of an `.hdr`).
+fn render(exe: &str, work: &Path, file: &Path, route: &str, tag: &str) -> Result<Image, String> {
     let node = crate::engines::node_engines()?;
     let rows: Vec<String> = ROWS
         .iter()
-        .map(|(n, m, f)| format!("[\"{n}\",{m},{f}]"))
+        .map(|r| {
+            let [a, b, c] = r.albedo;
+            format!(
+                "[\"{}\",{},{},{a},{b},{c}]",
+                r.name, r.metallic, r.f0_factor
+            )
+        })
         .collect();
     let page = std::fs::read_to_string(root().join("engines/web/babylon-render.html"))
         .map_err(|e| format!("engines/web/babylon-render.html: {e}"))?
@@ -87,7 +171,8 @@ fn render(exe: &str, work: &Path, env_file: &Path, tag: &str) -> Result<Image, S
                 node.join("node_modules/@babylonjs/core").display()
             ),
         )
-        .replace("{{ENV}}", &format!("file://{}", env_file.display()))
+        .replace("{{ENV}}", &format!("file://{}", file.display()))
+        .replace("{{ROUTE}}", route)
         .replace("{{ROWS}}", &format!("[{}]", rows.join(",")))
         .replace("{{CELL}}", &CELL.to_string())
         .replace("{{EXPOSURE}}", &EXPOSURE.to_string());
@@ -114,19 +199,20 @@ fn render(exe: &str, work: &Path, env_file: &Path, tag: &str) -> Result<Image, S
         ));
     }
     let j: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let eye = &j["eye"];
-    let e = |k: usize| eye[k].as_f64().unwrap_or(0.0) as f32;
+    let e = |k: usize| j["eye"][k].as_f64().unwrap_or(0.0) as f32;
+    let images = &j["images"];
     let img = Image {
         width: j["width"].as_u64().unwrap_or(0) as usize,
         height: j["height"].as_u64().unwrap_or(0) as usize,
         eye: Vec3::new(e(0), e(1), e(2)),
-        shaded: floats(&j["images"]["shaded"])?,
-        normal: floats(&j["images"]["normal"])?,
-        position: floats(&j["images"]["position"])?,
+        shaded: floats(&images["shaded"])?,
+        normal: floats(&images["normal"])?,
+        position: floats(&images["position"])?,
+        brdf: floats(&images["brdf"])?,
     };
     let n = img.width * img.height;
     if n == 0
-        || [&img.shaded, &img.normal, &img.position]
+        || [&img.shaded, &img.normal, &img.position, &img.brdf]
             .iter()
             .any(|v| v.len() != n)
     {
@@ -150,19 +236,21 @@ fn read_env(path: &Path) -> Result<(Vec<Cube>, [[f64; 3]; 9]), String> {
         }
         chain.push(Cube { size: n, data });
     }
-    let names = ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"];
     let mut poly = [[0.0; 3]; 9];
-    for (p, name) in poly.iter_mut().zip(names) {
+    for (p, name) in poly
+        .iter_mut()
+        .zip(["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"])
+    {
         for c in 0..3 {
             p[c] = file.manifest["irradiance"][name][c]
                 .as_f64()
-                .ok_or("no polynomial")?;
+                .ok_or("the .env has no polynomial")?;
         }
     }
     Ok((chain, poly))
 }
 
-/// The same chain with `C'(s) = C(turn(s))`, written as a `.env` beside the others.
+/// The same chain with `C'(s) = C(turn(s))`, written as a `.env`.
 fn variant(
     chain: &[Cube],
     poly: &[[f64; 3]; 9],
@@ -175,104 +263,205 @@ fn variant(
     std::fs::write(path, bytes).map_err(|e| e.to_string())
 }
 
-/// Per sphere: (row name, r, GPU mean luminance, CPU mean luminance, relative RMS).
-type Sphere = (&'static str, f32, f64, f64, f64);
-
-/// The CPU render of Babylon's lookup at the GPU's normals, sphere by sphere.
-fn compare(
-    img: &Image,
-    chain: &SeamlessChain,
-    poly: &[[f64; 3]; 9],
-) -> (Vec<Sphere>, Vec<[f32; 3]>) {
-    let spacing = 2.5f32;
-    let n0 = chain.base_size();
-    let mut sums = vec![(0.0f64, 0.0f64, 0.0f64, 0usize); ROWS.len() * COLUMNS];
-    let mut cpu_img = vec![[0.0f32; 3]; img.width * img.height];
-    for i in 0..img.width * img.height {
-        if img.normal[i][3] < 0.5 {
-            continue;
-        }
-        let p = Vec3::from_slice(&img.position[i][..3]);
-        let n = Vec3::from_slice(&img.normal[i][..3]);
-        let col = (p.x / spacing).round() as isize;
-        let row = (-p.y / spacing).round() as isize;
-        if !(0..COLUMNS as isize).contains(&col) || !(0..ROWS.len() as isize).contains(&row) {
-            continue;
-        }
-        let (col, row) = (col as usize, row as usize);
-        let r = col as f32 / (COLUMNS - 1) as f32;
-        let want: [f32; 3] = if ROWS[row].1 > 0.5 {
-            let v = (p - img.eye).normalize();
-            let s = v - 2.0 * v.dot(n) * n;
-            let lod = babylon::lod(r as f64, n0) as f32;
-            (chain.sample(s, lod) * EXPOSURE).to_array()
-        } else {
-            babylon::evaluate(poly, n.as_dvec3()).map(|v| v as f32 * EXPOSURE)
-        };
-        cpu_img[i] = want;
-        let got = [img.shaded[i][0], img.shaded[i][1], img.shaded[i][2]];
-        let (g, w) = (
-            iblbake::bright::luminance(got),
-            iblbake::bright::luminance(want),
-        );
-        let s = &mut sums[row * COLUMNS + col];
-        s.0 += g;
-        s.1 += w;
-        s.2 += (g - w) * (g - w);
-        s.3 += 1;
-    }
-    let spheres = sums
-        .iter()
-        .enumerate()
-        .map(|(k, &(g, w, d2, count))| {
-            let c = count.max(1) as f64;
-            let (g, w) = (g / c, w / c);
-            (
-                ROWS[k / COLUMNS].0,
-                (k % COLUMNS) as f32 / (COLUMNS - 1) as f32,
-                g,
-                w,
-                (d2 / c).sqrt() / w.max(1e-12),
-            )
-        })
-        .collect();
-    (spheres, cpu_img)
+/// Per-pixel luminances of one render beside another, summed per sphere.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    got: f64,
+    want: f64,
+    diff2: f64,
+    count: usize,
 }
 
-/// Writes the GPU and CPU renders one above the other, `x / (1 + x)` per channel then sRGB.
-fn save_png(img: &Image, cpu: &[[f32; 3]], path: &Path) -> Result<(), String> {
-    let (w, h) = (img.width, img.height);
-    let mut out = image::RgbImage::new(w as u32, 2 * h as u32);
+impl Sums {
+    fn add(&mut self, got: f64, want: f64) {
+        self.got += got;
+        self.want += want;
+        self.diff2 += (got - want) * (got - want);
+        self.count += 1;
+    }
+    fn mean(&self) -> (f64, f64) {
+        let c = self.count.max(1) as f64;
+        (self.got / c, self.want / c)
+    }
+    /// The relative error of the mean, and the relative RMS per pixel.
+    fn errors(&self) -> (f64, f64) {
+        let (g, w) = self.mean();
+        let c = self.count.max(1) as f64;
+        (
+            (g - w) / w.max(1e-12),
+            (self.diff2 / c).sqrt() / w.max(1e-12),
+        )
+    }
+}
+
+fn lum(c: [f32; 3]) -> f64 {
+    iblbake::bright::luminance(c)
+}
+
+/// Per pixel of `img`: Babylon's lookup of the bake on the CPU (zero off the spheres):
+/// `radiance(R, lod) ((F90 - F0) x + F0 y) + polynomial(n) albedo'`, with Babylon's own
+/// BRDF lookup `(x, y)` at the pixel.
+fn cpu_render(img: &Image, chain: &SeamlessChain, poly: &[[f64; 3]; 9]) -> Vec<[f32; 3]> {
+    let n0 = chain.base_size();
+    (0..img.width * img.height)
+        .into_par_iter()
+        .map(|i| {
+            let p = Vec3::from_slice(&img.position[i][..3]);
+            let n = Vec3::from_slice(&img.normal[i][..3]);
+            let Some((row, col)) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5) else {
+                return [0.0; 3];
+            };
+            let (f0, f90, diffuse) = ROWS[row].terms();
+            let r = col as f64 / (COLUMNS - 1) as f64;
+            let v = (p - img.eye).normalize();
+            let s = v - 2.0 * v.dot(n) * n;
+            let rad = chain.sample(s, babylon::lod(r, n0) as f32);
+            let irr = babylon::evaluate(poly, n.as_dvec3());
+            let [x, y] = [img.brdf[i][0], img.brdf[i][1]];
+            std::array::from_fn(|c| {
+                let spec = rad[c] * ((f90 - f0[c]) * x + f0[c] * y);
+                (spec + irr[c] as f32 * diffuse[c]) * EXPOSURE
+            })
+        })
+        .collect()
+}
+
+/// Per pixel of `img`: the brute-force truth from the source (the full BRDF with Babylon's
+/// F0, F90 and diffuse albedo, single scattering), where Babylon's direction `d`
+/// shows the source's `world(d)` ([`babylon::world_dir`] under the babylon profile).
+fn truth_render(
+    img: &Image,
+    source: &Source,
+    world: impl Fn(Vec3) -> Vec3 + Sync,
+) -> Vec<[f32; 3]> {
+    (0..img.width * img.height)
+        .into_par_iter()
+        .map(|i| {
+            let p = Vec3::from_slice(&img.position[i][..3]);
+            let n = Vec3::from_slice(&img.normal[i][..3]);
+            let Some((row, col)) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5) else {
+                return [0.0; 3];
+            };
+            let (f0, f90, diffuse) = ROWS[row].terms();
+            let r = col as f32 / (COLUMNS - 1) as f32;
+            let v = (img.eye - p).normalize();
+            // Schlick with Babylon's F90: F = F0 + (F90 - F0) (1 - v.h)^5.
+            let (s1, s2) = if f90 > 0.0 || f0.iter().any(|f| *f > 0.0) {
+                source.specular_terms(world(n), world(v), r)
+            } else {
+                (Vec3::ZERO, Vec3::ZERO)
+            };
+            let e = if diffuse.iter().any(|d| *d > 0.0) {
+                source.diffuse(world(n))
+            } else {
+                Vec3::ZERO
+            };
+            std::array::from_fn(|c| {
+                (f0[c] * s1[c] + (f90 - f0[c]) * s2[c] + diffuse[c] * e[c]) * EXPOSURE
+            })
+        })
+        .collect()
+}
+
+/// The eight turns about +Y by multiples of 90 degrees, with and without a mirror in x:
+/// Babylon's lookup `d` shows the source's direction `f(d)`.
+type Frame = fn(Vec3) -> Vec3;
+const FRAMES: [(&str, Frame); 8] = [
+    ("(d.x, d.y, d.z)", |d| d),
+    ("(-d.z, d.y, d.x)", |d| Vec3::new(-d.z, d.y, d.x)),
+    ("(-d.x, d.y, -d.z)", |d| Vec3::new(-d.x, d.y, -d.z)),
+    ("(d.z, d.y, -d.x)", |d| Vec3::new(d.z, d.y, -d.x)),
+    ("(-d.x, d.y, d.z)", |d| Vec3::new(-d.x, d.y, d.z)),
+    ("(d.z, d.y, d.x)", |d| Vec3::new(d.z, d.y, d.x)),
+    ("(d.x, d.y, -d.z)", |d| Vec3::new(d.x, d.y, -d.z)),
+    ("(-d.z, d.y, -d.x)", |d| Vec3::new(-d.z, d.y, -d.x)),
+];
+
+/// The frame (of [`FRAMES`]) in which `img`'s mirror sphere (metal, r = 0) best fits the
+/// bake's level 0 (`chain`, in the profile's frame: source direction `w` at
+/// [`babylon::engine_dir`]`(w)`), with its relative RMS per pixel (luminance clamped at 100).
+fn orientation_of(img: &Image, chain: &SeamlessChain) -> (&'static str, Frame, f64) {
+    let mut best = (FRAMES[0].0, FRAMES[0].1, f64::MAX);
+    for (name, f) in FRAMES {
+        let mut sums = Sums::default();
+        for i in 0..img.width * img.height {
+            let p = Vec3::from_slice(&img.position[i][..3]);
+            if sphere_of(p) != Some((METAL_ROW, 0)) || img.normal[i][3] < 0.5 {
+                continue;
+            }
+            let n = Vec3::from_slice(&img.normal[i][..3]);
+            let v = (p - img.eye).normalize();
+            let w = f(v - 2.0 * v.dot(n) * n);
+            let want = chain.sample(babylon::engine_dir(w.as_dvec3()).as_vec3(), 0.0) * EXPOSURE;
+            let got = [img.shaded[i][0], img.shaded[i][1], img.shaded[i][2]];
+            // The sun is clamped at 255 in the bake and not in Babylon's route: both are
+            // clamped at 100 (10 at this exposure) so the fit weighs the whole image.
+            let cap = 100.0 * EXPOSURE as f64;
+            sums.add(lum(got).min(cap), lum(want.to_array()).min(cap));
+        }
+        let rms = sums.errors().1;
+        if rms < best.2 {
+            best = (name, f, rms);
+        }
+    }
+    best
+}
+
+/// Per sphere, `img`'s shaded luminance against `want`'s.
+fn per_sphere(img: &Image, want: &[[f32; 3]]) -> Vec<Sums> {
+    let mut sums = vec![Sums::default(); ROWS.len() * COLUMNS];
+    for i in 0..img.width * img.height {
+        let p = Vec3::from_slice(&img.position[i][..3]);
+        if let Some((row, col)) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5) {
+            let got = [img.shaded[i][0], img.shaded[i][1], img.shaded[i][2]];
+            sums[row * COLUMNS + col].add(lum(got), lum(want[i]));
+        }
+    }
+    sums
+}
+
+/// Writes renders one above the other, `4x / (1 + 4x)` per channel then sRGB.
+fn save_png(w: usize, h: usize, images: &[&[[f32; 3]]], path: &Path) -> Result<(), String> {
+    let mut out = image::RgbImage::new(w as u32, (images.len() * h) as u32);
     let tone = |v: f32| {
         let v = (v * 4.0 / (1.0 + v * 4.0)).clamp(0.0, 1.0);
-        (255.0
-            * if v <= 0.0031308 {
-                12.92 * v
-            } else {
-                1.055 * v.powf(1.0 / 2.4) - 0.055
-            })
-        .round() as u8
+        let s = if v <= 0.0031308 {
+            12.92 * v
+        } else {
+            1.055 * v.powf(1.0 / 2.4) - 0.055
+        };
+        (255.0 * s).round() as u8
     };
-    for y in 0..h {
-        for x in 0..w {
-            // Render targets are read bottom row first.
-            let i = (h - 1 - y) * w + x;
-            let g = img.shaded[i];
-            out.put_pixel(
-                x as u32,
-                y as u32,
-                image::Rgb([tone(g[0]), tone(g[1]), tone(g[2])]),
-            );
-            let c = cpu[i];
-            out.put_pixel(
-                x as u32,
-                (y + h) as u32,
-                image::Rgb([tone(c[0]), tone(c[1]), tone(c[2])]),
-            );
+    for (k, img) in images.iter().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                // Render targets are read bottom row first.
+                let c = img[(h - 1 - y) * w + x];
+                out.put_pixel(x as u32, (k * h + y) as u32, image::Rgb(c.map(tone)));
+            }
         }
     }
     out.save(path)
         .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn shaded_rgb(img: &Image) -> Vec<[f32; 3]> {
+    img.shaded.iter().map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+/// Writes the source as Radiance `.hdr`, the format Babylon's `HDRCubeTexture` reads.
+fn write_hdr(env: &iblbake::Environment, path: &Path) -> Result<(), String> {
+    let px: Vec<image::Rgb<f32>> = env.pixels.iter().map(|p| image::Rgb(*p)).collect();
+    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(f))
+        .encode(&px, env.width, env.height)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The median of `v`.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -292,8 +481,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     };
     let work = root().join("target/renders/babylon");
     let _ = std::fs::remove_dir_all(&work);
+    let input = root().join("fixtures/sunrise.exr");
     let bake = work.join("bake");
-    iblbake::Bake::new(root().join("fixtures/sunrise.exr"))
+    iblbake::Bake::new(&input)
         .out_dir(&bake)
         .profile(iblbake::Profile::Babylon)
         .force(true)
@@ -306,74 +496,164 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let turned = work.join("turned.env");
     variant(&chain, &poly, |s| Vec3::new(s.z, s.y, -s.x), &turned)?;
     let seamless = SeamlessChain::new(&chain);
+    let env = iblbake::input::load(&input, iblbake::NonFinitePolicy::Refuse)
+        .map_err(|e| e.to_string())?
+        .env;
+    let hdr = work.join("sunrise.hdr");
+    write_hdr(&env, &hdr)?;
+    let source = Source::new(&env);
 
-    let mut report = Vec::new();
-    let mut worst = (0.0f64, 0.0f64);
-    for (tag, file) in [
-        ("bake", &good),
-        ("mirrored", &mirrored),
-        ("turned", &turned),
-    ] {
-        let img = render(&exe, &work, file, tag)?;
-        let (spheres, cpu) = compare(&img, &seamless, &poly);
-        save_png(&img, &cpu, &work.join(format!("{tag}.png")))?;
-        let metal_worst = spheres
-            .iter()
-            .filter(|s| s.0 == "metal")
-            .map(|s| s.4)
-            .fold(0.0, f64::max);
-        if tag == "bake" {
-            for s in &spheres {
-                println!(
-                    "  {:8} r {:.1}: GPU {:.5}  CPU {:.5}  mean {:+.3} %  RMS {:.3} %",
-                    s.0,
-                    s.1,
-                    s.2,
-                    s.3,
-                    100.0 * (s.2 - s.3) / s.3.max(1e-12),
-                    100.0 * s.4
-                );
-            }
-        }
-        for s in &spheres {
-            let mean_err = (s.2 - s.3).abs() / s.3.max(1e-12);
-            if tag == "bake" {
-                worst = (worst.0.max(s.4), worst.1.max(mean_err));
-                if s.4 > MATCH_RMS || mean_err > MATCH_MEAN {
-                    return Err(format!(
-                        "Babylon's {} sphere at r {:.1} is {:.2} % RMS per pixel and {:.2} % in its mean from the CPU render of Babylon's lookup (bounds {} % and {} %)",
-                        s.0, s.1, 100.0 * s.4, 100.0 * mean_err, 100.0 * MATCH_RMS, 100.0 * MATCH_MEAN
-                    ));
-                }
-            }
-            report.push(serde_json::json!({
-                "engine": "babylon", "route": "iblbake", "file": tag, "material": s.0, "r": s.1,
-                "mean_luminance": s.2, "cpu_mean_luminance": s.3,
-                "rel_rms_vs_cpu": s.4, "rel_mean_vs_cpu": mean_err,
-            }));
-        }
-        if tag != "bake" && metal_worst <= MATCH_RMS {
+    // (a), and its match with the CPU render of Babylon's lookup.
+    let a = render(&exe, &work, &good, "env", "bake")?;
+    let cpu = cpu_render(&a, &seamless, &poly);
+    let truth = truth_render(&a, &source, babylon::world_dir);
+    let a_cpu = per_sphere(&a, &cpu);
+    let a_truth = per_sphere(&a, &truth);
+    let (mut worst_rms, mut worst_mean) = (0.0f64, 0.0f64);
+    for (k, s) in a_cpu.iter().enumerate() {
+        let (mean, rms) = s.errors();
+        let (name, r) = (
+            ROWS[k / COLUMNS].name,
+            (k % COLUMNS) as f64 / (COLUMNS - 1) as f64,
+        );
+        if rms > MATCH_RMS || mean.abs() > MATCH_MEAN {
             return Err(format!(
-                "Babylon's render of the {tag} file matches the CPU render of the bake's orientation (worst metal sphere {:.2} % RMS): the match cannot tell orientations apart",
-                100.0 * metal_worst
+                "Babylon's {name} sphere at r {r:.1} is {:.2} % RMS per pixel and {:+.2} % in its mean from the CPU render of Babylon's lookup (bounds {} % and {} %)",
+                100.0 * rms, 100.0 * mean, 100.0 * MATCH_RMS, 100.0 * MATCH_MEAN
             ));
         }
-        if tag != "bake" {
-            println!(
-                "renders: babylon, {tag} file: the metal spheres are up to {:.1} % RMS per pixel from the CPU render (bound {} %), so it fails the match",
-                100.0 * metal_worst,
-                100.0 * MATCH_RMS
-            );
+        (worst_rms, worst_mean) = (worst_rms.max(rms), worst_mean.max(mean.abs()));
+    }
+    save_png(
+        a.width,
+        a.height,
+        &[&shaded_rgb(&a), &cpu, &truth],
+        &work.join("bake.png"),
+    )?;
+    println!(
+        "renders: babylon (Chromium SwiftShader WebGL2) drew {} spheres from a --profile babylon bake within {:.2} % RMS per pixel and {:.3} % in the mean of the CPU render of its lookup (bounds {} % and {} %)",
+        a_cpu.len(),
+        100.0 * worst_rms,
+        100.0 * worst_mean,
+        100.0 * MATCH_RMS,
+        100.0 * MATCH_MEAN
+    );
+    // A mirrored or turned file must fail that match.
+    for (tag, file) in [("mirrored", &mirrored), ("turned", &turned)] {
+        let img = render(&exe, &work, file, "env", tag)?;
+        let worst = per_sphere(&img, &cpu)
+            .iter()
+            .skip(METAL_ROW * COLUMNS)
+            .take(COLUMNS)
+            .map(|s| s.errors().1)
+            .fold(0.0, f64::max);
+        if worst <= MATCH_RMS {
+            return Err(format!(
+                "Babylon's render of the {tag} file matches the CPU render of the bake (worst metal sphere {:.2} % RMS): the match cannot tell orientations apart",
+                100.0 * worst
+            ));
+        }
+        println!(
+            "renders: babylon, {tag} file: metal spheres up to {:.0} % RMS per pixel from the CPU render, so it fails the match",
+            100.0 * worst
+        );
+    }
+
+    // (b): Babylon's own prefiltering of the HDRI. Which way it turns the HDRI is found from its
+    // mirror sphere (the frame among the eight turns and mirrors about +Y that fits it best),
+    // and its truth is the brute force in that frame.
+    let b = render(&exe, &work, &hdr, "hdr", "babylon-prefilter")?;
+    let (frame_name, frame, frame_rms) = orientation_of(&b, &seamless);
+    println!(
+        "renders: babylon's own route shows the source's direction {frame_name} at its lookup d (mirror sphere {:.1} % RMS from that; the babylon profile shows (d.z, d.y, d.x))",
+        100.0 * frame_rms
+    );
+    if frame_name != "(d.z, d.y, d.x)" {
+        return Err(format!(
+            "Babylon's own route shows the HDRI at {frame_name}, not where the babylon profile puts it (d.z, d.y, d.x)"
+        ));
+    }
+    let truth_b = truth_render(&b, &source, frame);
+    let b_truth = per_sphere(&b, &truth_b);
+    save_png(
+        b.width,
+        b.height,
+        &[&shaded_rgb(&b), &truth_b],
+        &work.join("babylon-prefilter.png"),
+    )?;
+
+    println!("renders: babylon, mean luminance error against the brute force (c): iblbake's .env (a), Babylon's own prefiltering (b)");
+    let mut report = Vec::new();
+    let (mut err_a, mut err_b) = (Vec::new(), Vec::new());
+    for k in 0..a_cpu.len() {
+        let (name, r) = (
+            ROWS[k / COLUMNS].name,
+            (k % COLUMNS) as f64 / (COLUMNS - 1) as f64,
+        );
+        let (ea, eb) = (a_truth[k].errors().0, b_truth[k].errors().0);
+        let (cpu_mean, cpu_rms) = a_cpu[k].errors();
+        println!(
+            "  {name:8} r {r:.1}: (a) {:+7.2} %  (b) {:+7.2} %   (a) vs CPU {:+.3} % mean, {:.2} % RMS",
+            100.0 * ea,
+            100.0 * eb,
+            100.0 * cpu_mean,
+            100.0 * cpu_rms
+        );
+        err_a.push(ea.abs());
+        err_b.push(eb.abs());
+        for (route, sums, vs_cpu) in [
+            ("iblbake", &a_truth[k], Some((cpu_mean, cpu_rms))),
+            ("babylon-prefilter", &b_truth[k], None),
+        ] {
+            let (mean, truth_mean) = sums.mean();
+            let (e_mean, e_rms) = sums.errors();
+            report.push(serde_json::json!({
+                "engine": "babylon", "route": route, "material": name, "r": r,
+                "mean_luminance": mean, "truth_mean_luminance": truth_mean,
+                "rel_mean_vs_truth": e_mean, "rel_rms_vs_truth": e_rms,
+                "rel_mean_vs_cpu": vs_cpu.map(|v| v.0), "rel_rms_vs_cpu": vs_cpu.map(|v| v.1),
+            }));
+        }
+    }
+    let (ma, mb) = (median(err_a.clone()), median(err_b.clone()));
+    println!(
+        "renders: babylon, median sphere {:.2} % from the truth with iblbake's .env, {:.2} % with Babylon's own prefiltering",
+        100.0 * ma,
+        100.0 * mb
+    );
+    if ma > mb {
+        return Err(format!(
+            "on the median sphere iblbake's .env is further from the truth ({:.2} %) than Babylon's own prefiltering ({:.2} %)",
+            100.0 * ma,
+            100.0 * mb
+        ));
+    }
+    // The diffuse-only spheres compare the bake's irradiance with Babylon's own harmonics: the
+    // bake's must be the nearer to the truth on every one. The dielectric spheres are
+    // reported, not held (see docs/engines.md): at one sample a pixel their means at low
+    // roughness are dominated by which pixel centres hit the sun's mirror image.
+    let (mut nearer, mut dielectrics) = (0, 0);
+    for k in 0..a_cpu.len() {
+        let row = &ROWS[k / COLUMNS];
+        let r = (k % COLUMNS) as f64 / (COLUMNS - 1) as f64;
+        if row.metallic > 0.0 {
+            continue;
+        }
+        if row.f0_factor > 0.0 {
+            dielectrics += 1;
+            nearer += usize::from(err_a[k] <= err_b[k]);
+        } else if err_a[k] > err_b[k] {
+            return Err(format!(
+                "the diffuse sphere at r {r:.1} is further from the truth with iblbake's .env ({:.2} %) than with Babylon's own harmonics ({:.2} %)",
+                100.0 * err_a[k],
+                100.0 * err_b[k]
+            ));
         }
     }
     println!(
-        "renders: babylon (Chromium SwiftShader WebGL2) drew 22 spheres from a --profile babylon bake within {:.3} % RMS per pixel and {:.3} % in the mean of the CPU render of its lookup (bounds {} % and {} %); images in {}",
-        100.0 * worst.0,
-        100.0 * worst.1,
-        100.0 * MATCH_RMS,
-        100.0 * MATCH_MEAN,
-        work.display()
+        "renders: babylon, iblbake's .env is the nearer to the truth on every diffuse sphere, and on {nearer} of {dielectrics} dielectric spheres"
     );
+    println!("renders: images in {}", work.display());
     if let Some(path) = json_out {
         std::fs::write(
             &path,
