@@ -123,7 +123,7 @@ fn describe_env(_: &[u8], _: &Path, _: &mut String) -> std::result::Result<(), S
 /// A `.env`'s manifest and chain; every face is decoded, so a damaged image is an error.
 #[cfg(feature = "ldr")]
 fn describe_env(bytes: &[u8], path: &Path, s: &mut String) -> std::result::Result<(), String> {
-    let env = crate::encode::env::read(bytes)?;
+    let (env, chain) = crate::encode::env::decode_chain(bytes)?;
     let m = &env.manifest;
     let _ = writeln!(
         s,
@@ -141,20 +141,14 @@ fn describe_env(bytes: &[u8], path: &Path, s: &mut String) -> std::result::Resul
     let scale = &m["specular"]["lodGenerationScale"];
     let _ = writeln!(s, "  lodGenerationScale {scale}");
     let (mut clamped, mut peak) = (0usize, 0f32);
-    for (k, faces) in env.levels.iter().enumerate() {
-        let n = env.width >> k;
-        let mut bytes = 0;
-        for (f, png) in faces.iter().enumerate() {
-            let texels = crate::encode::env::decode_face(png, n)
-                .map_err(|e| format!("level {k}, face {f}: {e}"))?;
-            for t in texels {
-                let max = t[0].max(t[1]).max(t[2]);
-                peak = peak.max(max);
-                clamped += usize::from(max >= 254.0);
-            }
-            bytes += png.len();
+    for (k, (faces, cube)) in env.levels.iter().zip(&chain).enumerate() {
+        for t in &cube.data {
+            let max = t[0].max(t[1]).max(t[2]);
+            peak = peak.max(max);
+            clamped += usize::from(max >= 254.0);
         }
-        let _ = writeln!(s, "    level {k}: {n} px, {bytes} bytes");
+        let bytes: usize = faces.iter().map(Vec::len).sum();
+        let _ = writeln!(s, "    level {k}: {} px, {bytes} bytes", cube.size);
     }
     let _ = writeln!(s, "  peak        {peak} ({clamped} texels at RGBD's 255)");
     for key in ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"] {

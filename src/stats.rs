@@ -273,6 +273,47 @@ fn ktx1_stats(path: &Path, bytes: &[u8], all_levels: bool) -> Result<Vec<ImageSt
     Ok(out)
 }
 
+/// A Babylon `.env`'s texels as Babylon decodes them (RGBD), like a KTX1 cube.
+#[cfg(feature = "ldr")]
+fn env_stats(path: &Path, bytes: &[u8], all_levels: bool) -> Result<Vec<ImageStats>> {
+    let (_, chain) = crate::encode::env::decode_chain(bytes).map_err(|reason| Error::Decode {
+        path: path.to_path_buf(),
+        reason,
+    })?;
+    let label = path.display().to_string();
+    let mut out = Vec::new();
+    for (level, cube) in chain
+        .iter()
+        .enumerate()
+        .take(if all_levels { usize::MAX } else { 1 })
+    {
+        let n = cube.size;
+        let values: Vec<f32> = cube.data.iter().flatten().copied().collect();
+        if all_levels {
+            for (f, face) in values.chunks(3 * n * n).enumerate() {
+                out.push(of_values(
+                    &format!("{label} level {level} face {f}"),
+                    n,
+                    n,
+                    &["R", "G", "B"],
+                    face,
+                ));
+            }
+        } else {
+            out.push(of_values(&label, n, 6 * n, &["R", "G", "B"], &values));
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(not(feature = "ldr"))]
+fn env_stats(path: &Path, _: &[u8], _: bool) -> Result<Vec<ImageStats>> {
+    Err(Error::Decode {
+        path: path.to_path_buf(),
+        reason: "a Babylon .env has PNG faces, which needs the `ldr` feature".into(),
+    })
+}
+
 /// Statistics of the file at `path` (level 0 only unless `all_levels`; then every level and
 /// every cube face separately).
 pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
@@ -294,6 +335,8 @@ pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
         exr_stats(path, &bytes)
     } else if bytes.starts_with(&crate::encode::ktx1::IDENTIFIER) {
         ktx1_stats(path, &bytes, all_levels)
+    } else if bytes.starts_with(&crate::info::ENV_MAGIC) {
+        env_stats(path, &bytes, all_levels)
     } else {
         let env = crate::input::decode(path, &bytes)?;
         let flat: Vec<f32> = env.pixels.iter().flatten().copied().collect();

@@ -218,7 +218,7 @@ fn cube_median(a: &iblbake::cube::Cube, b: &iblbake::cube::Cube) -> f64 {
 }
 
 #[test]
-fn bevy_and_filament_bakes_are_read_back_into_the_world_frame_their_engines_see() {
+fn bevy_filament_and_babylon_bakes_are_read_back_into_the_world_frame_their_engines_see() {
     let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sunrise.exr");
     let bake_to = |profile: iblbake::Profile, dir: &std::path::Path| {
         iblbake::Bake::new(&fixture)
@@ -228,7 +228,8 @@ fn bevy_and_filament_bakes_are_read_back_into_the_world_frame_their_engines_see(
             .unwrap();
         Products::read(dir).unwrap()
     };
-    let (d0, d1, d2) = (
+    let (d0, d1, d2, d3) = (
+        tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
@@ -239,6 +240,7 @@ fn bevy_and_filament_bakes_are_read_back_into_the_world_frame_their_engines_see(
     for (name, p) in [
         ("bevy", bake_to(iblbake::Profile::Bevy, d1.path())),
         ("filament", bake_to(iblbake::Profile::Filament, &fdir)),
+        ("babylon", bake_to(iblbake::Profile::Babylon, d3.path())),
     ] {
         // The skybox turned back equals the default bake's, up to the packed format's
         // rounding; read as stored (the engine's raw file orientation) it does not.
@@ -258,6 +260,24 @@ fn bevy_and_filament_bakes_are_read_back_into_the_world_frame_their_engines_see(
             turned < 0.02 && raw > 5.0 * turned,
             "{name}: {turned} vs {raw}"
         );
+        if name == "babylon" {
+            // The .env's level 0 (the mirror) turned back equals the default chain's level 0,
+            // up to RGBD's 8-bit rounding; as stored it does not. Its other levels hold
+            // Babylon's roughness per level, not the default's.
+            let (spec, def) = (
+                &p.specular.as_ref().unwrap().0,
+                &default.specular.as_ref().unwrap().0,
+            );
+            let turned = cube_median(&spec[0], &def[0]);
+            let raw = cube_median(&spec[0].reoriented(|s| profile.world_dir(s)), &def[0]);
+            println!(
+                "babylon: .env level 0 median {:.3} % from the default bake, {:.1} % as stored",
+                100.0 * turned,
+                100.0 * raw
+            );
+            assert!(turned < 0.01 && raw > 5.0 * turned, "{turned} vs {raw}");
+            continue;
+        }
         // The split-sum spheres agree with the default bake's within the formats' rounding
         // where both chains hold a level at r (bevy's chain is the default's; Filament's holds
         // r = 0, 0.13, 0.29, 0.5, 1, and between levels it blends differently by design).

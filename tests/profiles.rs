@@ -492,25 +492,10 @@ fn the_suns_engine_direction_finds_the_sun_in_the_filament_skybox() {
     assert!(unturned < 0.01 * brightest, "{unturned} vs {brightest}");
 }
 
-/// A `.env`'s chain decoded (rows top to bottom, as the file's cube frame holds them).
+/// A `.env`'s manifest and chain decoded (rows top to bottom, in the file's cube frame).
 fn env_chain(path: &Path) -> (serde_json::Value, Vec<Cube>) {
-    let env = encode::env::read(&std::fs::read(path).unwrap()).unwrap();
-    let chain = env
-        .levels
-        .iter()
-        .enumerate()
-        .map(|(k, faces)| {
-            let n = env.width >> k;
-            Cube {
-                size: n,
-                data: faces
-                    .iter()
-                    .flat_map(|png| encode::env::decode_face(png, n).unwrap())
-                    .collect(),
-            }
-        })
-        .collect();
-    (env.manifest, chain)
+    let (file, chain) = encode::env::decode_chain(&std::fs::read(path).unwrap()).unwrap();
+    (file.manifest, chain)
 }
 
 #[test]
@@ -636,4 +621,45 @@ fn info_reads_a_babylon_env_and_refuses_one_with_a_damaged_face_byte() {
         "{msg}"
     );
     assert_eq!(msg.trim_end().lines().count(), 1, "{msg}");
+}
+
+#[test]
+fn stats_read_a_babylon_env_as_babylon_decodes_its_rgbd_texels() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (float, bab) = (tmp.path().join("f32"), tmp.path().join("b"));
+    small(Profile::Default)
+        .products(Products::SPECULAR)
+        .precision(Precision::Float32)
+        .out_dir(&float)
+        .run()
+        .unwrap();
+    small(Profile::Babylon)
+        .products(Products::SPECULAR)
+        .out_dir(&bab)
+        .run()
+        .unwrap();
+    // Level 0 holds the default bake's level 0, moved (which leaves its statistics) and
+    // rounded by RGBD.
+    let def0 = &ktx2_cubes(&float.join("specular.ktx2"))[0];
+    let rounded: Vec<f32> = def0
+        .data
+        .iter()
+        .flat_map(|t| encode::env::from_rgbd(encode::env::to_rgbd(*t).0))
+        .collect();
+    let want =
+        iblbake::stats::of_values("want", def0.size, 6 * def0.size, &["R", "G", "B"], &rounded);
+    let got = &iblbake::stats::of_file(&bab.join("interior.env"), false).unwrap()[0];
+    for c in 0..3 {
+        let (g, w) = (&got.channels[c], &want.channels[c]);
+        assert_eq!((g.min, g.max), (w.min, w.max), "channel {c}");
+        assert!(
+            (g.avg - w.avg).abs() <= 1e-9 * w.avg.abs(),
+            "channel {c}: {} vs {}",
+            g.avg,
+            w.avg
+        );
+    }
+    let levels = iblbake::stats::of_file(&bab.join("interior.env"), true).unwrap();
+    let chain_levels = def0.size.ilog2() as usize + 1;
+    assert_eq!(levels.len(), 6 * chain_levels, "every face of every level");
 }

@@ -214,6 +214,22 @@ pub fn decode_face(png: &[u8], n: usize) -> std::result::Result<Vec<[f32; 3]>, S
     Ok(rows.chunks(n.max(1)).rev().flatten().copied().collect())
 }
 
+/// A `.env`'s chain decoded to cubes (finest first, in the file's frame, as Babylon decodes
+/// RGBD), beside the file itself.
+pub fn decode_chain(bytes: &[u8]) -> std::result::Result<(EnvFile, Vec<Cube>), String> {
+    let file = read(bytes)?;
+    let mut chain = Vec::with_capacity(file.levels.len());
+    for (k, faces) in file.levels.iter().enumerate() {
+        let n = file.width >> k;
+        let mut data = Vec::with_capacity(6 * n * n);
+        for (f, png) in faces.iter().enumerate() {
+            data.extend(decode_face(png, n).map_err(|e| format!("level {k}, face {f}: {e}"))?);
+        }
+        chain.push(Cube { size: n, data });
+    }
+    Ok((file, chain))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -58,8 +58,8 @@ impl Products {
         self
     }
 
-    /// Reads the KTX2/KTX1 files bake.json lists in `dir`, for any profile (each turned back to
-    /// the world frame, which is what that engine's lookups see).
+    /// Reads the KTX2/KTX1/`.env` files bake.json lists in `dir`, for any profile (each turned
+    /// back to the world frame, which is what that engine's lookups see).
     pub fn read(dir: &Path) -> Result<Self> {
         let bad = |path: &Path, reason: String| Error::Decode {
             path: path.to_path_buf(),
@@ -74,14 +74,15 @@ impl Products {
             .map_err(|e| bad(&mpath, format!("not a bake.json: {e}")))?;
         let profile: crate::Profile =
             serde_json::from_value(m["options"]["profile"].clone()).unwrap_or_default();
-        // The products' files as bake.json lists them (KTX2 or, for Filament, KTX1).
+        // The products' files as bake.json lists them (KTX2, or KTX1 for Filament, or .env for
+        // Babylon).
         let file_of = |product: &str| -> Option<(std::path::PathBuf, String)> {
             m["products"][product]["files"]
                 .as_array()?
                 .iter()
                 .find_map(|f| {
                     let c = f["container"].as_str()?;
-                    (c == "ktx2" || c == "ktx1").then(|| {
+                    matches!(c, "ktx2" | "ktx1" | "env").then(|| {
                         (
                             dir.join(f["path"].as_str().unwrap_or_default()),
                             c.to_string(),
@@ -116,7 +117,9 @@ impl Products {
                 path: path.clone(),
                 source,
             })?;
-            let levels = if container == "ktx1" {
+            let levels = if container == "env" {
+                crate::encode::env::decode_chain(&bytes).map(|(_, chain)| chain)
+            } else if container == "ktx1" {
                 let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(&path, e))?;
                 if k.faces != 6 || k.levels.is_empty() {
                     return Err(bad(&path, "is not a cube as iblbake writes one".into()));

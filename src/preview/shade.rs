@@ -37,6 +37,7 @@ pub enum Diffuse {
 pub struct Shader<'a> {
     p: &'a Products,
     filament: bool,
+    babylon: bool,
     specular: Option<(SeamlessChain, &'a [f32])>,
     sheen: Option<(SeamlessChain, &'a [f32])>,
     irradiance: Option<SeamlessChain>,
@@ -86,6 +87,7 @@ impl<'a> Shader<'a> {
         Shader {
             p,
             filament: p.profile == crate::Profile::Filament,
+            babylon: p.profile == crate::Profile::Babylon,
             specular: p
                 .specular
                 .as_ref()
@@ -101,11 +103,14 @@ impl<'a> Shader<'a> {
         }
     }
 
-    /// The chain level an engine reads at roughness `r`: Filament's `(n - 1) r (2 - r)`, else
-    /// the fractional level whose roughness is `r`.
+    /// The chain level an engine reads at roughness `r`: Filament's `(n - 1) r (2 - r)`,
+    /// Babylon's `0.8 log2(N (r^2 + 0.0005))`, else the fractional level whose roughness is `r`.
     fn lod(&self, levels: &[f32], r: f32) -> f32 {
         if self.filament {
             (levels.len().max(1) - 1) as f32 * r * (2.0 - r)
+        } else if self.babylon {
+            let n = 1usize << levels.len().saturating_sub(1);
+            (crate::profile::babylon::lod(r as f64, n) as f32).max(0.0)
         } else {
             level_of(levels, r)
         }

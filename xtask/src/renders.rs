@@ -226,16 +226,7 @@ fn render(exe: &str, work: &Path, file: &Path, route: &str, tag: &str) -> Result
 /// The `.env`'s chain (in the file's frame, decoded as Babylon decodes RGBD) and polynomial.
 fn read_env(path: &Path) -> Result<(Vec<Cube>, [[f64; 3]; 9]), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let file = env::read(&bytes)?;
-    let mut chain = Vec::new();
-    for (k, faces) in file.levels.iter().enumerate() {
-        let n = file.width >> k;
-        let mut data = Vec::with_capacity(6 * n * n);
-        for png in faces {
-            data.extend(env::decode_face(png, n)?);
-        }
-        chain.push(Cube { size: n, data });
-    }
+    let (file, chain) = env::decode_chain(&bytes)?;
     let mut poly = [[0.0; 3]; 9];
     for (p, name) in poly
         .iter_mut()
