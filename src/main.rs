@@ -163,14 +163,18 @@ enum Command {
     /// Render a bake's contact sheet (PNG): every level as a lat-long strip and a sphere grid
     /// shaded from the baked files as an engine shades them.
     Preview {
-        /// The bake directory (default profile, KTX2).
+        /// The bake directory (any profile; KTX2, KTX1 or .env).
         dir: PathBuf,
-        /// The PNG to write (default: sheet.png, unless --html alone is given).
+        /// The PNG to write (default: sheet.png, unless --html or --json alone is given).
         #[arg(short, long)]
         out: Option<PathBuf>,
         /// Also (or only) write a self-contained WebGL2 viewer page of the bake.
         #[arg(long)]
         html: Option<PathBuf>,
+        /// Also write the sheet's numbers as JSON: each brute-force sphere's material, r,
+        /// split-sum and brute-force mean luminance, per-pixel RMS and error of the mean.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Print what a glTF scene (.gltf or .glb) needs baked, and why.
     Plan {
@@ -449,7 +453,12 @@ fn run(cmd: Command) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Preview { dir, out, html } => {
+        Command::Preview {
+            dir,
+            out,
+            html,
+            json,
+        } => {
             let t = std::time::Instant::now();
             if let Some(page) = &html {
                 let products = iblbake::preview::Products::read(&dir).map_err(|e| e.to_string())?;
@@ -458,13 +467,24 @@ fn run(cmd: Command) -> Result<(), String> {
                 write_file(page, text.as_bytes())?;
                 println!("wrote {} ({} KB)", page.display(), text.len() / 1024);
             }
-            let out = match (out, &html) {
-                (Some(o), _) => Some(o),
-                (None, None) => Some(PathBuf::from("sheet.png")),
-                (None, Some(_)) => None,
+            let out = match (out, &html, &json) {
+                (Some(o), _, _) => Some(o),
+                (None, None, None) => Some(PathBuf::from("sheet.png")),
+                (None, _, _) => None,
             };
-            if let Some(out) = out {
-                let (w, h) = write_preview(&dir, &out)?;
+            if out.is_some() || json.is_some() {
+                let products = iblbake::preview::Products::read(&dir).map_err(|e| e.to_string())?;
+                let sheet = iblbake::preview::render(&products);
+                if let Some(path) = &json {
+                    let text =
+                        serde_json::to_string_pretty(&sheet.spheres).map_err(|e| e.to_string())?;
+                    write_file(path, text.as_bytes())?;
+                    println!("wrote {} ({} spheres)", path.display(), sheet.spheres.len());
+                }
+                let Some(out) = out else { return Ok(()) };
+                let png = sheet.png().map_err(|e| e.to_string())?;
+                write_file(&out, &png)?;
+                let (w, h) = (sheet.width, sheet.height);
                 println!(
                     "wrote {} ({w}x{h}) in {:.2} s",
                     out.display(),

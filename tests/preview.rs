@@ -368,12 +368,31 @@ fn a_mirrored_bake_shows_as_a_large_difference_against_the_brute_force_rows() {
             100.0 * mg,
             100.0 * mb
         );
-        // The metals' difference holds the split sum's own error near a low sun (tens of
-        // percent at high roughness); the mirror adds to it. The dielectric's is the bake's.
+        // The dielectric's difference is the bake's. The metals' means hold the split sum's
+        // own error near a low sun (tens of percent at high roughness), which a mirrored sun
+        // can lower as well as raise: their per-pixel difference is what shows the mirror,
+        // where it measures the lobe's shape: from r = 0.5 (below, a sun's mirror image
+        // narrower than a pixel dominates it, even at 4 x 4 sub-pixels) to r = 0.8 (above, the
+        // lobe is wide enough that a mirrored sky changes little).
         if name == "dielectric" {
             assert!(mb > 10.0 * mg && mb > 0.1, "{name}: {mg} vs {mb}");
         } else {
-            assert!(mb > mg + 0.1, "{name}: {mg} vs {mb}");
+            let rms = |s: &preview::sheet::Sheet| {
+                let v: Vec<f64> = s
+                    .spheres
+                    .iter()
+                    .filter(|n| &n.material == name && (0.45..0.85).contains(&n.r))
+                    .map(|n| n.rel_rms_per_pixel)
+                    .collect();
+                v.iter().sum::<f64>() / v.len() as f64
+            };
+            let (rg, rb) = (rms(&good), rms(&bad));
+            println!(
+                "{name}: mean per-pixel RMS at r = 0.5..0.8 {:.1} % (bake) vs {:.1} % (mirrored bake)",
+                100.0 * rg,
+                100.0 * rb
+            );
+            assert!(rb > 2.0 * rg, "{name}: {rg} vs {rb}");
         }
     }
 }

@@ -109,6 +109,20 @@ impl Source {
     /// radiance `F0 S1 + (1 - F0) S2` (Schlick's `F = F0 + (1 - F0)(1 - v.h)^5`), for unit
     /// normal `n`, view `v` and perceptual roughness `r`.
     pub fn specular_terms(&self, n: Vec3, v: Vec3, r: f32) -> (Vec3, Vec3) {
+        self.specular_terms_part(n, v, r, 0, 1)
+    }
+
+    /// [`Source::specular_terms`] from the `part`-th of `parts` interleaved subsets of its
+    /// azimuths (`parts` divides 32): the mean of the `parts` estimates is the whole
+    /// quadrature, so a pixel supersampled `parts` times costs what one sample does.
+    pub fn specular_terms_part(
+        &self,
+        n: Vec3,
+        v: Vec3,
+        r: f32,
+        part: usize,
+        parts: usize,
+    ) -> (Vec3, Vec3) {
         let alpha = (r * r).max(1e-4);
         let a2 = alpha * alpha;
         let nv = n.dot(v).max(1e-4);
@@ -134,7 +148,7 @@ impl Source {
             let u = (i as f32 + 0.5) / RINGS as f32;
             let c2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
             let (ch, sh) = (c2.sqrt(), (1.0 - c2).max(0.0).sqrt());
-            for &(sp, cp) in &azimuths {
+            for &(sp, cp) in azimuths.iter().skip(part % parts).step_by(parts) {
                 let h = (t * (sh * cp) + b * (sh * sp) + n * ch).normalize();
                 let vh = v.dot(h);
                 let l = 2.0 * vh * h - v;
@@ -148,7 +162,7 @@ impl Source {
                 s2 += x * (1.0 - vh).max(0.0).powi(5);
             }
         }
-        let k = 1.0 / (RINGS * AZIMUTHS) as f32;
+        let k = parts as f32 / (RINGS * AZIMUTHS) as f32;
         (s1, s2) = (s1 * k, s2 * k);
         if points_in_lobe {
             for (l, e) in &self.points {
@@ -169,18 +183,24 @@ impl Source {
 
     /// `(1/pi) ∫ L max(n.l, 0) dl` at unit normal `n`: the Lambert term per unit albedo.
     pub fn diffuse(&self, n: Vec3) -> Vec3 {
+        self.diffuse_part(n, 0, 1)
+    }
+
+    /// [`Source::diffuse`] from the `part`-th of `parts` interleaved subsets of its azimuths
+    /// (`parts` divides 48), as [`Source::specular_terms_part`].
+    pub fn diffuse_part(&self, n: Vec3, part: usize, parts: usize) -> Vec3 {
         let (t, b) = frame(n);
         let mut diff = Vec3::ZERO;
         for i in 0..DIFFUSE.0 {
             let s = ((i as f32 + 0.5) / DIFFUSE.0 as f32).sqrt();
             let c = (1.0 - s * s).sqrt();
-            for j in 0..DIFFUSE.1 {
+            for j in (part % parts..DIFFUSE.1).step_by(parts) {
                 let phi = 2.0 * PI * (j as f32 + 0.5) / DIFFUSE.1 as f32;
                 diff += self.lookup(&self.dim, t * (s * phi.cos()) + b * (s * phi.sin()) + n * c);
             }
         }
         // Cosine-distributed directions estimate (1/pi) ∫ L (n.l) dl by their mean.
-        diff /= (DIFFUSE.0 * DIFFUSE.1) as f32;
+        diff *= parts as f32 / (DIFFUSE.0 * DIFFUSE.1) as f32;
         for (l, e) in &self.points {
             diff += *e * (n.dot(*l).max(0.0) / PI);
         }

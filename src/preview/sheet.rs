@@ -57,6 +57,39 @@ pub struct Sheet {
     /// Top of the brute-force rows, and the height of one reference-and-difference pair
     /// (`None` without a source).
     pub reference_rows: Option<(usize, usize)>,
+    /// The numbers of every brute-force sphere (what `iblbake preview --json` writes).
+    pub spheres: Vec<SphereNumbers>,
+}
+
+/// One brute-force sphere of the sheet against its split-sum twin, both supersampled
+/// [`SUPERSAMPLE`] x [`SUPERSAMPLE`] a pixel.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SphereNumbers {
+    /// The material's row name.
+    pub material: String,
+    /// Perceptual roughness.
+    pub r: f64,
+    /// Mean luminance of the split-sum sphere.
+    pub split_sum_mean: f64,
+    /// Mean luminance of the brute-force sphere.
+    pub brute_force_mean: f64,
+    /// RMS over the sphere's pixels of the luminance difference, over the brute-force mean.
+    pub rel_rms_per_pixel: f64,
+    /// `(split sum - brute force) / brute force` of the sphere's mean luminance.
+    pub rel_error_of_mean: f64,
+}
+
+/// Sub-pixels a side of each brute-force sphere pixel and of its split-sum twin.
+pub const SUPERSAMPLE: usize = 4;
+
+/// The unit normal at sub-pixel `(sx, sy)` of `SUPERSAMPLE x SUPERSAMPLE` in sphere pixel
+/// `(x, y)` of a `d x d` square (`None` outside the disc).
+pub fn sub_pixel_normal(x: usize, y: usize, sx: usize, sy: usize, d: usize) -> Option<Vec3> {
+    let s = SUPERSAMPLE as f32;
+    let u = 2.0 * (x as f32 + (sx as f32 + 0.5) / s) / d as f32 - 1.0;
+    let v = 1.0 - 2.0 * (y as f32 + (sy as f32 + 0.5) / s) / d as f32;
+    let r2 = u * u + v * v;
+    (r2 < 1.0).then(|| Vec3::new(u, v, (1.0 - r2).sqrt()))
 }
 
 struct Canvas {
@@ -291,73 +324,107 @@ pub fn render(p: &Products) -> Sheet {
     }
     // Reference rows, each followed by its difference row with the numbers under it.
     let mut differences = Vec::new();
+    let mut spheres = Vec::new();
     if let Some(src) = &p.reference {
         cv.text(
             LABEL_W + MARGIN,
             ref_top - LINE,
-            "brute force from the source (full BRDF), and |split sum - brute force| / brute force",
+            "brute force (full BRDF) and |split sum - brute force| / brute force, 4x4 samples a pixel",
         );
-        // Material-independent parts, once per sphere pixel (and roughness): the Lambert
-        // term and the two Fresnel halves of the specular integral.
-        let terms: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * SPHERE * SPHERE)
+        // Every sphere pixel is supersampled, SUPERSAMPLE x SUPERSAMPLE sub-pixels, in the
+        // split sum and the brute force alike, so the numbers measure the bake and the split
+        // sum, not which pixel centres hit a sun's mirror image. Material-independent parts,
+        // once per sub-pixel (and roughness): the Lambert term and the two Fresnel halves of
+        // the specular integral.
+        let subs = SUPERSAMPLE * SUPERSAMPLE;
+        let normals: Vec<Option<Vec3>> = (0..SPHERE * SPHERE * subs)
+            .map(|q| {
+                let (k, s) = (q / subs, q % subs);
+                sub_pixel_normal(
+                    k % SPHERE,
+                    k / SPHERE,
+                    s % SUPERSAMPLE,
+                    s / SUPERSAMPLE,
+                    SPHERE,
+                )
+            })
+            .collect();
+        let terms: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * normals.len())
             .into_par_iter()
             .map(|j| {
-                let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
+                let (col, q) = (j / normals.len(), j % normals.len());
                 let r = col as f32 / (COLUMNS - 1) as f32;
-                sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map(|n| {
-                    let (s1, s2) = src.specular_terms(n, Vec3::Z, r);
-                    (s1, s2)
-                })
+                // Each sub-pixel takes its own sixteenth of the quadrature's azimuths.
+                normals[q].map(|n| src.specular_terms_part(n, Vec3::Z, r, q % subs, subs))
             })
             .collect();
-        let lambert: Vec<Vec3> = (0..SPHERE * SPHERE)
-            .into_par_iter()
-            .map(|k| {
-                sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map_or(Vec3::ZERO, |n| src.diffuse(n))
-            })
+        let lambert: Vec<Vec3> = normals
+            .par_iter()
+            .enumerate()
+            .map(|(q, n)| n.map_or(Vec3::ZERO, |n| src.diffuse_part(n, q % subs, subs)))
             .collect();
+        let lum = |c: Vec3| 0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64;
         for (ri, (name, m)) in refs.iter().enumerate() {
             let top = ref_top + ri * (2 * CELL + LINE);
             cv.text(MARGIN, top + CELL / 2 - 4, &format!("ref. {name}"));
             cv.text(MARGIN, top + CELL + CELL / 2 - 4, &format!("diff. {name}"));
-            let px: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * SPHERE * SPHERE)
+            let base = Vec3::from_array(m.base);
+            let f0 = Vec3::splat(0.04).lerp(base, m.metallic);
+            // Per pixel: the brute force and the split sum summed over its covered sub-pixels,
+            // and how many there are.
+            let px: Vec<(Vec3, Vec3, usize)> = (0..COLUMNS * SPHERE * SPHERE)
                 .into_par_iter()
                 .map(|j| {
                     let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
                     let r = col as f32 / (COLUMNS - 1) as f32;
-                    let base = Vec3::from_array(m.base);
-                    let f0 = Vec3::splat(0.04).lerp(base, m.metallic);
-                    sphere_normal(k % SPHERE, k / SPHERE, SPHERE).map(|n| {
-                        let (s1, s2) = terms[j].expect("same disc");
-                        let reference = f0 * s1
+                    let mut acc = (Vec3::ZERO, Vec3::ZERO, 0);
+                    for q in k * subs..(k + 1) * subs {
+                        let Some(n) = normals[q] else { continue };
+                        let (s1, s2) = terms[col * normals.len() + q].expect("same disc");
+                        acc.0 += f0 * s1
                             + (Vec3::ONE - f0) * s2
-                            + base * (1.0 - m.metallic) * lambert[k];
-                        (reference, shader.shade(n, Vec3::Z, m, r, Diffuse::Cube))
-                    })
+                            + base * (1.0 - m.metallic) * lambert[q];
+                        acc.1 += shader.shade(n, Vec3::Z, m, r, Diffuse::Cube);
+                        acc.2 += 1;
+                    }
+                    acc
                 })
                 .collect();
-            let lum = |c: Vec3| 0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64;
             let mut errs = Vec::new();
             for col in 0..COLUMNS {
                 let cell = &px[col * SPHERE * SPHERE..(col + 1) * SPHERE * SPHERE];
-                let (mut got, mut sum) = (0.0, 0.0);
-                for (k, v) in cell.iter().enumerate() {
-                    let (x, y) = (
-                        MARGIN + LABEL_W + col * CELL + pad + k % SPHERE,
-                        top + pad + k / SPHERE,
-                    );
-                    if let Some((reference, split)) = v {
-                        cv.put(x, y, tone(*reference, exposure));
-                        let (a, b) = (lum(*reference), lum(*split));
-                        let rel = (b - a).abs() / a.max(1e-12);
-                        cv.put(x, y + CELL, false_colour(rel));
-                        got += b;
-                        sum += a;
+                let (mut got, mut sum, mut diff2, mut count) = (0.0, 0.0, 0.0, 0usize);
+                for (k, (reference, split, c)) in cell.iter().enumerate() {
+                    if *c == 0 {
+                        continue;
+                    }
+                    let (reference, split) = (*reference / *c as f32, *split / *c as f32);
+                    let (a, b) = (lum(reference), lum(split));
+                    got += b * *c as f64;
+                    sum += a * *c as f64;
+                    diff2 += (b - a) * (b - a) * *c as f64;
+                    count += c;
+                    if sphere_normal(k % SPHERE, k / SPHERE, SPHERE).is_some() {
+                        let (x, y) = (
+                            MARGIN + LABEL_W + col * CELL + pad + k % SPHERE,
+                            top + pad + k / SPHERE,
+                        );
+                        cv.put(x, y, tone(reference, exposure));
+                        cv.put(x, y + CELL, false_colour((b - a).abs() / a.max(1e-12)));
                     }
                 }
                 // The relative error of the sphere's mean luminance: what the sphere reflects
-                // in all, robust to a sun's reflection landing a pixel apart.
+                // in all.
                 let e = (got - sum).abs() / sum.max(1e-12);
+                let n = count.max(1) as f64;
+                spheres.push(SphereNumbers {
+                    material: name.to_string(),
+                    r: col as f64 / (COLUMNS - 1) as f64,
+                    split_sum_mean: got / n,
+                    brute_force_mean: sum / n,
+                    rel_rms_per_pixel: (diff2 / n).sqrt() / (sum / n).max(1e-12),
+                    rel_error_of_mean: (got - sum) / sum.max(1e-12),
+                });
                 cv.text(
                     MARGIN + LABEL_W + col * CELL + 4,
                     top + 2 * CELL + 1,
@@ -400,6 +467,7 @@ pub fn render(p: &Products) -> Sheet {
             .is_some()
             .then_some((ref_top - LINE, 2 * CELL + LINE)),
         differences,
+        spheres,
     }
 }
 
@@ -423,6 +491,17 @@ impl Sheet {
             grid_origin: (0, 0),
             exposure: self.exposure,
             differences: self.differences.iter().take(pairs).cloned().collect(),
+            spheres: self
+                .spheres
+                .iter()
+                .filter(|n| {
+                    self.differences
+                        .iter()
+                        .take(pairs)
+                        .any(|d| d.0 == n.material)
+                })
+                .cloned()
+                .collect(),
             reference_rows: None,
         }
     }
@@ -440,6 +519,7 @@ impl Sheet {
             grid_origin: (0, 0),
             exposure: sheets.first().map_or(1.0, |s| s.exposure),
             differences: sheets.iter().flat_map(|s| s.differences.clone()).collect(),
+            spheres: sheets.iter().flat_map(|s| s.spheres.clone()).collect(),
             reference_rows: None,
         }
     }
