@@ -25,9 +25,10 @@
 //! image processing left to a post-process that is never attached (linear output, no clamp),
 //! into float render targets. Turned off, as terms the CPU render and the truth lack: radiance
 //! and horizon occlusion, `mixIblRadianceWithIrradiance`, and the multiple-scattering energy
-//! compensation. One sample at each pixel centre: the CPU render and the truth shade the same
-//! pixel centres at the normals the GPU interpolated there, so the match needs no
-//! supersampling.
+//! compensation. The match uses one sample at each pixel centre: the CPU render shades the
+//! same pixel centres at the normals the GPU interpolated there. The means against the truth
+//! are supersampled `SS x SS`: routes (a) and (b) rendered that much larger and box-averaged,
+//! the truth at the same sub-pixels on the analytic sphere.
 
 use crate::root;
 use base64::Engine as _;
@@ -124,7 +125,13 @@ struct Image {
     normal: Vec<[f32; 4]>,
     position: Vec<[f32; 4]>,
     brdf: Vec<[f32; 4]>,
+    /// The shaded image rendered `SS x SS` times larger and box-averaged back.
+    shaded_ss: Option<Vec<[f32; 4]>>,
 }
+
+/// Sub-pixels a side of the supersampled renders the truth is compared with (each sub-pixel
+/// takes its own sixteenth of the brute force's quadrature, as the contact sheet does).
+const SS: usize = 4;
 
 /// The sphere (row, column) a pixel shaded at `p` belongs to.
 fn sphere_of(p: Vec3) -> Option<(usize, usize)> {
@@ -150,7 +157,14 @@ fn floats(b64: &serde_json::Value) -> Result<Vec<[f32; 4]>, String> {
 
 /// Renders the grid in Babylon from `file` (`route`: "env" for a `.env`, "hdr" for Babylon's
 /// own prefiltering of an `.hdr`).
-fn render(exe: &str, work: &Path, file: &Path, route: &str, tag: &str) -> Result<Image, String> {
+fn render(
+    exe: &str,
+    work: &Path,
+    file: &Path,
+    route: &str,
+    tag: &str,
+    ss: usize,
+) -> Result<Image, String> {
     let node = crate::engines::node_engines()?;
     let rows: Vec<String> = ROWS
         .iter()
@@ -175,7 +189,8 @@ fn render(exe: &str, work: &Path, file: &Path, route: &str, tag: &str) -> Result
         .replace("{{ROUTE}}", route)
         .replace("{{ROWS}}", &format!("[{}]", rows.join(",")))
         .replace("{{CELL}}", &CELL.to_string())
-        .replace("{{EXPOSURE}}", &EXPOSURE.to_string());
+        .replace("{{EXPOSURE}}", &EXPOSURE.to_string())
+        .replace("{{SS}}", &ss.to_string());
     let html = work.join(format!("{tag}.html"));
     std::fs::write(&html, page).map_err(|e| e.to_string())?;
     // The page polls until Babylon is ready, a virtual 20 ms a poll while shaders compile in
@@ -209,11 +224,17 @@ fn render(exe: &str, work: &Path, file: &Path, route: &str, tag: &str) -> Result
         normal: floats(&images["normal"])?,
         position: floats(&images["position"])?,
         brdf: floats(&images["brdf"])?,
+        shaded_ss: if ss > 1 {
+            Some(floats(&images["shadedss"])?)
+        } else {
+            None
+        },
     };
     let n = img.width * img.height;
     if n == 0
         || [&img.shaded, &img.normal, &img.position, &img.brdf]
             .iter()
+            .chain(img.shaded_ss.as_ref().map(|v| v).iter())
             .any(|v| v.len() != n)
     {
         return Err(format!(
@@ -352,6 +373,87 @@ fn truth_render(
             })
         })
         .collect()
+}
+
+/// Per sphere: the mean luminance over its cell of the supersampled truth, from `SS x SS`
+/// sub-pixels a pixel placed on the analytic sphere (orthographic camera, as the page sets
+/// it up), where Babylon's direction `d` shows the source's `world(d)`.
+fn truth_means_ss(img: &Image, source: &Source, world: impl Fn(Vec3) -> Vec3 + Sync) -> Vec<f64> {
+    let rows = ROWS.len();
+    let px = SPACING / CELL as f32;
+    let (cx, cy) = (
+        (COLUMNS - 1) as f32 * SPACING / 2.0,
+        -((rows - 1) as f32) * SPACING / 2.0,
+    );
+    let (x0, y0) = (
+        cx - img.width as f32 * px / 2.0,
+        cy - img.height as f32 * px / 2.0,
+    );
+    let subs = SS * SS;
+    let sums: Vec<(usize, f64)> = (0..img.width * img.height * subs)
+        .into_par_iter()
+        .filter_map(|q| {
+            let (i, s) = (q / subs, q % subs);
+            // Render targets are read bottom row first: y grows upwards.
+            let (x, y) = ((i % img.width) as f32, (i / img.width) as f32);
+            let wx = x0 + (x + ((s % SS) as f32 + 0.5) / SS as f32) * px;
+            let wy = y0 + (y + ((s / SS) as f32 + 0.5) / SS as f32) * px;
+            let (row, col) = sphere_of(Vec3::new(wx, wy, 0.0))?;
+            let (dx, dy) = (wx - col as f32 * SPACING, wy + row as f32 * SPACING);
+            let d2 = dx * dx + dy * dy;
+            if d2 >= 1.0 {
+                return Some((row * COLUMNS + col, 0.0));
+            }
+            let n = Vec3::new(dx, dy, -(1.0 - d2).sqrt());
+            let p = Vec3::new(col as f32 * SPACING, -(row as f32) * SPACING, 0.0) + n;
+            let v = (img.eye - p).normalize();
+            let (f0, f90, diffuse) = ROWS[row].terms();
+            let r = col as f32 / (COLUMNS - 1) as f32;
+            let (s1, s2) = if f90 > 0.0 || f0.iter().any(|f| *f > 0.0) {
+                source.specular_terms_part(world(n), world(v), r, s, subs)
+            } else {
+                (Vec3::ZERO, Vec3::ZERO)
+            };
+            let e = if diffuse.iter().any(|d| *d > 0.0) {
+                source.diffuse_part(world(n), s, subs)
+            } else {
+                Vec3::ZERO
+            };
+            let c: [f32; 3] = std::array::from_fn(|c| {
+                (f0[c] * s1[c] + (f90 - f0[c]) * s2[c] + diffuse[c] * e[c]) * EXPOSURE
+            });
+            Some((row * COLUMNS + col, lum(c)))
+        })
+        .collect();
+    let mut out = vec![0.0; rows * COLUMNS];
+    for (k, v) in sums {
+        out[k] += v / subs as f64;
+    }
+    out
+}
+
+/// Per sphere: the mean luminance over its cell of `img`'s supersampled shaded image.
+fn means_ss(img: &Image) -> Vec<f64> {
+    let mut out = vec![0.0; ROWS.len() * COLUMNS];
+    let Some(ss) = &img.shaded_ss else {
+        return out;
+    };
+    let px = SPACING / CELL as f32;
+    let (cx, cy) = (
+        (COLUMNS - 1) as f32 * SPACING / 2.0,
+        -((ROWS.len() - 1) as f32) * SPACING / 2.0,
+    );
+    let (x0, y0) = (
+        cx - img.width as f32 * px / 2.0,
+        cy - img.height as f32 * px / 2.0,
+    );
+    for (i, c) in ss.iter().enumerate() {
+        let (x, y) = ((i % img.width) as f32 + 0.5, (i / img.width) as f32 + 0.5);
+        if let Some((row, col)) = sphere_of(Vec3::new(x0 + x * px, y0 + y * px, 0.0)) {
+            out[row * COLUMNS + col] += lum([c[0], c[1], c[2]]);
+        }
+    }
+    out
 }
 
 /// The eight turns about +Y by multiples of 90 degrees, with and without a mirror in x:
@@ -495,7 +597,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let source = Source::new(&env);
 
     // (a), and its match with the CPU render of Babylon's lookup.
-    let a = render(&exe, &work, &good, "env", "bake")?;
+    let a = render(&exe, &work, &good, "env", "bake", SS)?;
     let cpu = cpu_render(&a, &seamless, &poly);
     let truth = truth_render(&a, &source, babylon::world_dir);
     let a_cpu = per_sphere(&a, &cpu);
@@ -531,7 +633,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     );
     // A mirrored or turned file must fail that match.
     for (tag, file) in [("mirrored", &mirrored), ("turned", &turned)] {
-        let img = render(&exe, &work, file, "env", tag)?;
+        let img = render(&exe, &work, file, "env", tag, 1)?;
         let worst = per_sphere(&img, &cpu)
             .iter()
             .skip(METAL_ROW * COLUMNS)
@@ -553,7 +655,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     // (b): Babylon's own prefiltering of the HDRI. Which way it turns the HDRI is found from its
     // mirror sphere (the frame among the eight turns and mirrors about +Y that fits it best),
     // and its truth is the brute force in that frame.
-    let b = render(&exe, &work, &hdr, "hdr", "babylon-prefilter")?;
+    let b = render(&exe, &work, &hdr, "hdr", "babylon-prefilter", SS)?;
     let (frame_name, frame, frame_rms) = orientation_of(&b, &seamless);
     println!(
         "renders: babylon's own route shows the source's direction {frame_name} at its lookup d (mirror sphere {:.1} % RMS from that; the babylon profile shows (d.z, d.y, d.x))",
@@ -573,7 +675,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
         &work.join("babylon-prefilter.png"),
     )?;
 
-    println!("renders: babylon, mean luminance error against the brute force (c): iblbake's .env (a), Babylon's own prefiltering (b)");
+    // The means against the truth, all supersampled SS x SS.
+    let (truth_a, truth_b) = (
+        truth_means_ss(&a, &source, babylon::world_dir),
+        truth_means_ss(&b, &source, frame),
+    );
+    let (mean_a, mean_b) = (means_ss(&a), means_ss(&b));
+    println!("renders: babylon, mean luminance error against the brute force (c), {SS} x {SS} sub-pixels a pixel: iblbake's .env (a), Babylon's own prefiltering (b)");
     let mut report = Vec::new();
     let (mut err_a, mut err_b) = (Vec::new(), Vec::new());
     for k in 0..a_cpu.len() {
@@ -581,7 +689,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
             ROWS[k / COLUMNS].name,
             (k % COLUMNS) as f64 / (COLUMNS - 1) as f64,
         );
-        let (ea, eb) = (a_truth[k].errors().0, b_truth[k].errors().0);
+        let rel = |g: f64, t: f64| (g - t) / t.max(1e-12);
+        let (ea, eb) = (rel(mean_a[k], truth_a[k]), rel(mean_b[k], truth_b[k]));
         let (cpu_mean, cpu_rms) = a_cpu[k].errors();
         println!(
             "  {name:8} r {r:.1}: (a) {:+7.2} %  (b) {:+7.2} %   (a) vs CPU {:+.3} % mean, {:.2} % RMS",
@@ -592,16 +701,26 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         err_a.push(ea.abs());
         err_b.push(eb.abs());
-        for (route, sums, vs_cpu) in [
-            ("iblbake", &a_truth[k], Some((cpu_mean, cpu_rms))),
-            ("babylon-prefilter", &b_truth[k], None),
+        for (route, sums, (mean, truth_mean), vs_cpu) in [
+            (
+                "iblbake",
+                &a_truth[k],
+                (mean_a[k], truth_a[k]),
+                Some((cpu_mean, cpu_rms)),
+            ),
+            (
+                "babylon-prefilter",
+                &b_truth[k],
+                (mean_b[k], truth_b[k]),
+                None,
+            ),
         ] {
-            let (mean, truth_mean) = sums.mean();
-            let (e_mean, e_rms) = sums.errors();
             report.push(serde_json::json!({
                 "engine": "babylon", "route": route, "material": name, "r": r,
-                "mean_luminance": mean, "truth_mean_luminance": truth_mean,
-                "rel_mean_vs_truth": e_mean, "rel_rms_vs_truth": e_rms,
+                "samples_per_pixel": SS * SS,
+                "cell_mean_luminance": mean, "truth_cell_mean_luminance": truth_mean,
+                "rel_mean_vs_truth": rel(mean, truth_mean),
+                "rel_rms_per_pixel_vs_truth_one_sample": sums.errors().1,
                 "rel_mean_vs_cpu": vs_cpu.map(|v| v.0), "rel_rms_vs_cpu": vs_cpu.map(|v| v.1),
             }));
         }
