@@ -234,7 +234,7 @@ fn render(
     if n == 0
         || [&img.shaded, &img.normal, &img.position, &img.brdf]
             .iter()
-            .chain(img.shaded_ss.as_ref().map(|v| v).iter())
+            .chain(img.shaded_ss.as_ref().iter())
             .any(|v| v.len() != n)
     {
         return Err(format!(
