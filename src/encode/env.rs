@@ -17,12 +17,6 @@ use image::ImageEncoder as _;
 /// The magic bytes that open a `.env` file.
 pub const MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
 
-#[cfg(test)]
-#[test]
-fn info_recognises_the_same_magic() {
-    assert_eq!(MAGIC, crate::info::ENV_MAGIC);
-}
-
 /// Babylon's gamma for RGBD's colour channels.
 const GAMMA: f32 = 2.2;
 
@@ -233,6 +227,11 @@ pub fn decode_chain(bytes: &[u8]) -> std::result::Result<(EnvFile, Vec<Cube>), S
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn info_recognises_the_same_magic() {
+        assert_eq!(MAGIC, crate::info::ENV_MAGIC);
+    }
 
     #[test]
     fn rgbd_keeps_values_up_to_255_within_its_8_bit_step() {

@@ -31,7 +31,7 @@ use glam::{DVec3, Vec3};
 pub const ORIENTATION: &str = "C(s) = L(s.z, s.y, s.x): as Babylon's own HDRCubeTexture shows the HDRI in a left-handed scene (panorama centre on +Z)";
 
 /// bake.json's statement of the roughness mapping.
-pub const ROUGHNESS_MAPPING: &str = "babylon: r_k = sqrt(min(2^(k / 0.8) / N, 1) - 0.0005), r_0 = 0: the inverse of lod = 0.8 log2(N (r^2 + 0.0005)), N the face width";
+pub const ROUGHNESS_MAPPING: &str = "babylon: r_k = min(sqrt(2^(k / 0.8) / N - 0.0005), 1), r_0 = 0: the inverse of lod = 0.8 log2(N (r^2 + 0.0005)), N the face width";
 
 /// The manifest's `lodGenerationScale`.
 pub const LOD_GENERATION_SCALE: f64 = 0.8;
