@@ -187,7 +187,9 @@ pub fn cube_of(size: usize, f: impl Fn(DVec3) -> DVec3 + Sync) -> Cube {
 /// cut does not limit the convergence.
 pub fn lut_texel(nv: f64, roughness: f64, g: GeometryTerm, grid: usize) -> [f64; 2] {
     let nv = nv.clamp(1e-6, 1.0);
-    let a2 = (roughness * roughness).max(1e-4).powi(2);
+    let a2 = (roughness * roughness)
+        .max(crate::products::lut::LUT_ALPHA_MIN)
+        .powi(2);
     let alpha = a2.sqrt();
     let v = DVec3::new((1.0 - nv * nv).max(0.0).sqrt(), 0.0, nv);
     let lambda = |c: f64| {

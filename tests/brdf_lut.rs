@@ -118,3 +118,67 @@ fn quadrature_lut_matches_published_values_and_conserves_energy() {
         "({a}, {b})"
     );
 }
+
+/// `(A, B)` by a dense midpoint rule of its own: the half-vector angle on a log scale from
+/// 1e-12 rad (a near-mirror's lobe is a few alpha wide) to pi/2, the azimuth uniform on
+/// [0, pi] (the integrand is even in it), height-correlated Smith, in f64.
+fn dense_lut_texel(nv: f64, alpha: f64, cells: usize) -> [f64; 2] {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let a2 = alpha * alpha;
+    let sv = (1.0 - nv * nv).sqrt();
+    let lambda = |c: f64| 0.5 * (-1.0 + (1.0 + a2 * (1.0 - c * c) / (c * c)).sqrt());
+    let (t0, t1) = ((1e-12f64).ln(), FRAC_PI_2.ln());
+    let mut acc = [0.0f64; 2];
+    for i in 0..cells {
+        let th = (t0 + (t1 - t0) * (i as f64 + 0.5) / cells as f64).exp();
+        let dth = th * (t1 - t0) / cells as f64;
+        let (sh, ch) = th.sin_cos();
+        let d = a2 / (PI * (ch * ch * (a2 - 1.0) + 1.0).powi(2));
+        for j in 0..cells {
+            let phi = PI * (j as f64 + 0.5) / cells as f64;
+            let vh = sv * sh * phi.cos() + nv * ch;
+            let nl = 2.0 * vh * ch - nv;
+            if vh <= 0.0 || nl <= 0.0 {
+                continue;
+            }
+            // ∫ D G2 (v.h) / n.v dω_h, dω_h = sin θ dθ dφ over φ in [0, 2 pi].
+            let w =
+                d / (1.0 + lambda(nv) + lambda(nl)) * vh / nv * sh * dth * 2.0 * PI / cells as f64;
+            let fc = (1.0 - vh).powi(5);
+            acc[0] += (1.0 - fc) * w;
+            acc[1] += fc * w;
+        }
+    }
+    acc
+}
+
+/// A 128-px LUT's corner texel (n.v = r = 1/256, alpha = 1.5e-5) is integrated at its own
+/// alpha: both the quadrature and the tests' reference once clamped alpha to 1e-4 (r = 0.01)
+/// and lost 3.4e-4 of A + B there.
+#[test]
+fn the_luts_grazing_near_mirror_texels_match_a_dense_integration_at_their_own_alpha() {
+    use iblbake::products::lut::{Quadrature, QUADRATURE_NODES};
+    let q = Quadrature::new(QUADRATURE_NODES.0, QUADRATURE_NODES.1);
+    for (nv, r) in [
+        (1.0 / 256.0, 1.0 / 256.0),
+        (3.0 / 256.0, 1.0 / 256.0),
+        (1.0 / 256.0, 3.0 / 256.0),
+    ] {
+        let want = dense_lut_texel(nv, r * r, 4000);
+        let got = q.integrate(nv, r, SmithGgxCorrelated);
+        let reference = iblbake::reference::lut_texel(nv, r, SmithGgxCorrelated, 768);
+        for c in 0..2 {
+            assert!(
+                (got[c] - want[c]).abs() <= 2e-5,
+                "n.v {nv} r {r}: {got:?} vs dense {want:?}"
+            );
+            assert!(
+                (reference[c] - want[c]).abs() <= 2e-5,
+                "n.v {nv} r {r}: reference {reference:?} vs dense {want:?}"
+            );
+        }
+    }
+    // A near-mirror reflects all but the sliver its lobe loses below the horizon.
+    let corner = q.integrate(1.0 / 256.0, 1.0 / 256.0, SmithGgxCorrelated);
+    assert!(corner[0] + corner[1] > 1.0 - 2e-5, "{corner:?}");
+}

@@ -43,6 +43,13 @@ pub struct Lut {
     pub sheen: Option<Vec<f32>>,
 }
 
+/// Smallest GGX alpha a LUT texel is integrated at. A texel row's roughness is never 0
+/// (`r = (j + 0.5) / H`), and at r = 1/256 (alpha 1.5e-5) clamping alpha to
+/// [`brdf::ALPHA_MIN`] (1e-4, r = 0.01) cost A + B 3.4e-4 at grazing n.v: that row is
+/// integrated at its own alpha, down to this floor (r = 3e-4, below any row of a LUT up to
+/// 1024 px high).
+pub const LUT_ALPHA_MIN: f64 = 1e-7;
+
 /// How bake.json names the third channel.
 pub const SHEEN_CHANNEL: &str = "charlie-sheen-albedo: E(n.v, r) = ∫ D_charlie(h) V_sheen(v, l) n.l dl, Estevez & Kulla 2017 D, V_sheen = the KHR_materials_sheen visibility fit clamped to [0, 1] as the glTF Sample Viewer evaluates it (its lut_sheen_E), alpha = r^2, F = 1";
 
@@ -77,7 +84,7 @@ pub fn integrate_sheen(nv: f64, roughness: f64, samples: u32) -> f64 {
 /// stays in `[0, 1]`, so the estimate is stable at grazing angles and `A + B <= 1`.
 pub fn integrate(nv: f64, roughness: f64, samples: u32, g: GeometryTerm) -> [f64; 2] {
     let nv = nv.clamp(1e-6, 1.0);
-    let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
+    let alpha = (roughness * roughness).max(LUT_ALPHA_MIN);
     let v = [(1.0 - nv * nv).max(0.0).sqrt(), 0.0, nv];
     let g1v = brdf::g1_smith(nv, alpha);
     let (mut a, mut b) = (0.0, 0.0);
@@ -207,7 +214,7 @@ impl Quadrature {
     fn integrate_portable(&self, nv: f64, roughness: f64, g: GeometryTerm) -> [f64; 2] {
         use std::f64::consts::FRAC_PI_4;
         let nv = nv.clamp(1e-6, 1.0);
-        let alpha = (roughness * roughness).max(brdf::ALPHA_MIN);
+        let alpha = (roughness * roughness).max(LUT_ALPHA_MIN);
         let a2 = alpha * alpha;
         let sv = (1.0 - nv * nv).max(0.0).sqrt();
         let theta_v = sv.atan2(nv);
@@ -319,7 +326,7 @@ impl Texel {
             view: (nv * nv * (1.0 - a2) + a2).sqrt() as f32,
             schlick_k: match g {
                 GeometryTerm::SmithGgxCorrelated => None,
-                GeometryTerm::SchlickGgx => Some((alpha.max(brdf::ALPHA_MIN) / 2.0) as f32),
+                GeometryTerm::SchlickGgx => Some((alpha / 2.0) as f32),
             },
         }
     }
