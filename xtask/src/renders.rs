@@ -109,12 +109,12 @@ impl Row {
 /// difference on a correct file: the GPU holds the expanded cube in half floats (2^-11
 /// relative rounding) and filters with its own fixed-point weights, which at the 1- and 2-px
 /// levels a rough sphere reads are a large share of a texel; the polynomial is evaluated per
-/// vertex and interpolated (128 segments). Measured on a correct file: at most 0.75 % (white
-/// metal, r = 1) and 0.43 % (diffuse); the bound is 2.5x that, and a wrong orientation is
-/// measured at about 1000 %.
+/// vertex and interpolated (128 segments). Measured on a correct file: at most 0.60 % (the
+/// diffuse-only row, the per-vertex polynomial) and 0.27 % (white metal, r = 1); the bound is
+/// about 3x that, and a mirrored or turned file is measured above 4000 %.
 const MATCH_RMS: f64 = 0.02;
-/// A sphere's relative mean difference from the CPU render: measured at most 0.06 % (the
-/// per-vertex polynomial), bound 8x that.
+/// A sphere's relative mean difference from the CPU render: measured at most 0.08 % (the
+/// per-vertex polynomial), bound about 6x that.
 const MATCH_MEAN: f64 = 0.005;
 
 struct Image {
