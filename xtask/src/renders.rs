@@ -15,9 +15,10 @@
 //! the cube read there through the GL face table, trilinearly at
 //! `lod = 0.8 log2(N (r^2 + 0.0005))`, times Babylon's BRDF term (metal rows), and the
 //! spherical polynomial as Babylon evaluates it at `n` (diffuse rows). Route (a) must match
-//! it; the same render from a mirrored file (x flipped) and from one turned 90 degrees about
-//! +Y must not: that proves the orientation, the lod and the polynomial in Babylon's real
-//! shader.
+//! it; the same render from a file whose cube is mirrored (x flipped) or turned 90 degrees
+//! about +Y must not. That proves the cube's orientation and the lod in Babylon's real
+//! shader, and the diffuse rows' match that Babylon reads the polynomial in the cube's frame
+//! (tests/profiles.rs holds that the profile writes it in that frame).
 //!
 //! The materials isolate those terms: a white metal (`metallic` 1, F0 = F90 = 1, so Babylon's
 //! `(F90 - F0) A + F0 B` is its LUT's `B` channel), and a white diffuse surface (`metallic`
