@@ -104,16 +104,13 @@ pub fn describe(path: &Path) -> Result<String> {
                 ch.join(" ")
             );
         }
-    } else if bytes.starts_with(&ENV_MAGIC) {
+    } else if bytes.starts_with(&crate::encode::ENV_MAGIC) {
         describe_env(&bytes, path, &mut s).map_err(bad)?;
     } else {
         return Err(bad("not a KTX2, KTX1, OpenEXR or Babylon .env file".into()));
     }
     Ok(s)
 }
-
-/// The bytes that open a Babylon `.env` (`crate::encode::env::MAGIC`, which needs `ldr`).
-pub(crate) const ENV_MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
 
 #[cfg(not(feature = "ldr"))]
 fn describe_env(_: &[u8], _: &Path, _: &mut String) -> std::result::Result<(), String> {
@@ -151,7 +148,7 @@ fn describe_env(bytes: &[u8], path: &Path, s: &mut String) -> std::result::Resul
         let _ = writeln!(s, "    level {k}: {} px, {bytes} bytes", cube.size);
     }
     let _ = writeln!(s, "  peak        {peak} ({clamped} texels at RGBD's 255)");
-    for key in ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"] {
+    for key in crate::encode::env::POLYNOMIAL_KEYS {
         let _ = writeln!(s, "  polynomial {key:<3} {}", m["irradiance"][key]);
     }
     Ok(())

@@ -255,22 +255,36 @@ fn ktx1_stats(path: &Path, bytes: &[u8], all_levels: bool) -> Result<Vec<ImageSt
     for level in 0..if all_levels { k.levels.len() } else { 1 } {
         let values = k.level_rgb(level).map_err(bad)?;
         let n = (k.width as usize >> level).max(1);
-        if all_levels {
-            let per = values.len() / faces;
-            for f in 0..faces {
-                out.push(of_values(
-                    &format!("{label} level {level} face {f}"),
-                    n,
-                    n,
-                    &["R", "G", "B"],
-                    &values[f * per..(f + 1) * per],
-                ));
-            }
-        } else {
-            out.push(of_values(&label, n, n * faces, &["R", "G", "B"], &values));
-        }
+        push_cube_level(&mut out, &label, level, n, faces, &values, all_levels);
     }
     Ok(out)
+}
+
+/// One RGB cube level's statistics, `faces` faces of `n x n`: each face apart (labelled by
+/// level and face) when `each_face`, else all of them as one `N x faces N` image.
+fn push_cube_level(
+    out: &mut Vec<ImageStats>,
+    label: &str,
+    level: usize,
+    n: usize,
+    faces: usize,
+    values: &[f32],
+    each_face: bool,
+) {
+    if each_face {
+        let per = values.len() / faces.max(1);
+        for (f, face) in values.chunks(per.max(1)).enumerate() {
+            out.push(of_values(
+                &format!("{label} level {level} face {f}"),
+                n,
+                n,
+                &["R", "G", "B"],
+                face,
+            ));
+        }
+    } else {
+        out.push(of_values(label, n, n * faces, &["R", "G", "B"], values));
+    }
 }
 
 /// A Babylon `.env`'s texels as Babylon decodes them (RGBD), like a KTX1 cube.
@@ -287,21 +301,8 @@ fn env_stats(path: &Path, bytes: &[u8], all_levels: bool) -> Result<Vec<ImageSta
         .enumerate()
         .take(if all_levels { usize::MAX } else { 1 })
     {
-        let n = cube.size;
         let values: Vec<f32> = cube.data.iter().flatten().copied().collect();
-        if all_levels {
-            for (f, face) in values.chunks(3 * n * n).enumerate() {
-                out.push(of_values(
-                    &format!("{label} level {level} face {f}"),
-                    n,
-                    n,
-                    &["R", "G", "B"],
-                    face,
-                ));
-            }
-        } else {
-            out.push(of_values(&label, n, 6 * n, &["R", "G", "B"], &values));
-        }
+        push_cube_level(&mut out, &label, level, cube.size, 6, &values, all_levels);
     }
     Ok(out)
 }
@@ -335,7 +336,7 @@ pub fn of_file(path: &Path, all_levels: bool) -> Result<Vec<ImageStats>> {
         exr_stats(path, &bytes)
     } else if bytes.starts_with(&crate::encode::ktx1::IDENTIFIER) {
         ktx1_stats(path, &bytes, all_levels)
-    } else if bytes.starts_with(&crate::info::ENV_MAGIC) {
+    } else if bytes.starts_with(&crate::encode::ENV_MAGIC) {
         env_stats(path, &bytes, all_levels)
     } else {
         let env = crate::input::decode(path, &bytes)?;

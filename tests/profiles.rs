@@ -46,17 +46,23 @@ fn small(profile: Profile) -> Bake {
         .force(true)
 }
 
+/// The default profile's bake of `products` in float32, the frame-neutral one each profile's
+/// files are compared with, into `dir`.
+fn float_default(products: Products, dir: &Path) {
+    small(Profile::Default)
+        .products(products)
+        .precision(Precision::Float32)
+        .out_dir(dir)
+        .run()
+        .unwrap();
+}
+
 #[test]
 fn bevy_files_hold_the_default_bake_at_bevys_z_flipped_lookup() {
     let tmp = tempfile::tempdir().unwrap();
     let (def, bevy) = (tmp.path().join("default"), tmp.path().join("bevy"));
     let products = Products::SKYBOX | Products::SPECULAR | Products::IRRADIANCE;
-    small(Profile::Default)
-        .products(products)
-        .precision(Precision::Float32)
-        .out_dir(&def)
-        .run()
-        .unwrap();
+    float_default(products, &def);
     small(Profile::Bevy)
         .products(products)
         .precision(Precision::Float32)
@@ -412,12 +418,7 @@ fn stats_read_packed_zstd_and_ktx1_files_as_the_float_bake_within_their_rounding
         tmp.path().join("fil"),
     );
     let products = Products::SKYBOX | Products::SPECULAR;
-    small(Profile::Default)
-        .products(products)
-        .precision(Precision::Float32)
-        .out_dir(&float)
-        .run()
-        .unwrap();
+    float_default(products, &float);
     small(Profile::Bevy)
         .products(products)
         .precision(Precision::B10g11r11)
@@ -503,12 +504,7 @@ fn babylon_env_holds_the_default_bake_with_x_and_z_swapped_on_babylons_lod_to_1_
     let tmp = tempfile::tempdir().unwrap();
     let (def, bab) = (tmp.path().join("default"), tmp.path().join("babylon"));
     let products = Products::SKYBOX | Products::SPECULAR | Products::IRRADIANCE;
-    small(Profile::Default)
-        .products(products)
-        .precision(Precision::Float32)
-        .out_dir(&def)
-        .run()
-        .unwrap();
+    float_default(products, &def);
     let baked = small(Profile::Babylon)
         .products(products)
         .out_dir(&bab)
@@ -627,12 +623,7 @@ fn info_reads_a_babylon_env_and_refuses_one_with_a_damaged_face_byte() {
 fn stats_read_a_babylon_env_as_babylon_decodes_its_rgbd_texels() {
     let tmp = tempfile::tempdir().unwrap();
     let (float, bab) = (tmp.path().join("f32"), tmp.path().join("b"));
-    small(Profile::Default)
-        .products(Products::SPECULAR)
-        .precision(Precision::Float32)
-        .out_dir(&float)
-        .run()
-        .unwrap();
+    float_default(Products::SPECULAR, &float);
     small(Profile::Babylon)
         .products(Products::SPECULAR)
         .out_dir(&bab)

@@ -15,7 +15,10 @@ use crate::error::{Error, Result};
 use image::ImageEncoder as _;
 
 /// The magic bytes that open a `.env` file.
-pub const MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
+pub use super::ENV_MAGIC as MAGIC;
+
+/// The manifest's keys of the spherical polynomial's nine RGB coefficients, in order.
+pub const POLYNOMIAL_KEYS: [&str; 9] = ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"];
 
 /// Babylon's gamma for RGBD's colour channels.
 const GAMMA: f32 = 2.2;
@@ -90,8 +93,7 @@ pub fn encode(
             images.push(png);
         }
     }
-    let names = ["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"];
-    let irradiance: serde_json::Map<String, serde_json::Value> = names
+    let irradiance: serde_json::Map<String, serde_json::Value> = POLYNOMIAL_KEYS
         .iter()
         .zip(polynomial)
         .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
@@ -191,6 +193,17 @@ pub fn read(bytes: &[u8]) -> std::result::Result<EnvFile, String> {
     })
 }
 
+/// The manifest's spherical polynomial (`None` when a coefficient is missing).
+pub fn polynomial(manifest: &serde_json::Value) -> Option<[[f64; 3]; 9]> {
+    let mut p = [[0.0; 3]; 9];
+    for (pi, key) in p.iter_mut().zip(POLYNOMIAL_KEYS) {
+        for (c, v) in pi.iter_mut().enumerate() {
+            *v = manifest["irradiance"][key][c].as_f64()?;
+        }
+    }
+    Some(p)
+}
+
 /// Decodes one RGBD PNG face of `n x n` texels to linear radiance, rows top to bottom.
 pub fn decode_face(png: &[u8], n: usize) -> std::result::Result<Vec<[f32; 3]>, String> {
     let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
@@ -227,11 +240,6 @@ pub fn decode_chain(bytes: &[u8]) -> std::result::Result<(EnvFile, Vec<Cube>), S
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn info_recognises_the_same_magic() {
-        assert_eq!(MAGIC, crate::info::ENV_MAGIC);
-    }
 
     #[test]
     fn rgbd_keeps_values_up_to_255_within_its_8_bit_step() {

@@ -15,6 +15,10 @@ pub mod packed;
 
 use crate::error::{Error, Result};
 
+/// The magic bytes that open a Babylon `.env` file (here, not in [`env`], so that readers
+/// recognise one even without the `ldr` feature that decodes it).
+pub const ENV_MAGIC: [u8; 8] = [0x86, 0x16, 0x87, 0x96, 0xf6, 0xd6, 0x96, 0x36];
+
 /// Storage precision of an output's texels (KTX2 and KTX1; EXR is always 32-bit float).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]

@@ -53,6 +53,17 @@ pub fn install() -> Result<String, String> {
     chromium().ok_or_else(|| "chromium is still not on PATH".into())
 }
 
+/// Chromium's command for check `what`, or `None` once the check is recorded as skipped (in
+/// one line, where Chromium cannot be installed; an error under CI).
+pub fn chromium_or_skip(what: &str) -> Result<Option<String>, String> {
+    match install() {
+        Ok(exe) => Ok(Some(exe)),
+        Err(why) => {
+            crate::skip(what, &format!("Chromium cannot be installed here: {why}")).map(|()| None)
+        }
+    }
+}
+
 /// Runs Chromium headless on `page` with software WebGL2 (SwiftShader), until the page has
 /// been idle for `budget_ms` of virtual time; returns its stdout.
 pub fn headless(exe: &str, page: &Path, budget_ms: u64, extra: &[&str]) -> Result<Vec<u8>, String> {
@@ -83,14 +94,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
     if !args.is_empty() {
         return Err("usage: cargo xtask browser".into());
     }
-    let exe = match install() {
-        Ok(e) => e,
-        Err(why) => {
-            return crate::skip(
-                "browser",
-                &format!("Chromium cannot be installed here: {why}"),
-            )
-        }
+    let Some(exe) = chromium_or_skip("browser")? else {
+        return Ok(());
     };
     let work = root().join("target/browser-check");
     let _ = std::fs::remove_dir_all(&work);

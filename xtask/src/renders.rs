@@ -249,17 +249,7 @@ fn render(
 fn read_env(path: &Path) -> Result<(Vec<Cube>, [[f64; 3]; 9]), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let (file, chain) = env::decode_chain(&bytes)?;
-    let mut poly = [[0.0; 3]; 9];
-    for (p, name) in poly
-        .iter_mut()
-        .zip(["x", "y", "z", "xx", "yy", "zz", "yz", "zx", "xy"])
-    {
-        for c in 0..3 {
-            p[c] = file.manifest["irradiance"][name][c]
-                .as_f64()
-                .ok_or("the .env has no polynomial")?;
-        }
-    }
+    let poly = env::polynomial(&file.manifest).ok_or("the .env has no polynomial")?;
     Ok((chain, poly))
 }
 
@@ -311,6 +301,15 @@ fn lum(c: [f32; 3]) -> f64 {
     iblbake::bright::luminance(c)
 }
 
+/// Pixel `i` of `img`, when Babylon shaded a sphere there: its sphere's (row, column), and
+/// the position and normal it shaded with.
+fn sphere_pixel(img: &Image, i: usize) -> Option<(usize, usize, Vec3, Vec3)> {
+    let p = Vec3::from_slice(&img.position[i][..3]);
+    let n = Vec3::from_slice(&img.normal[i][..3]);
+    let (row, col) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5)?;
+    Some((row, col, p, n))
+}
+
 /// Per pixel of `img`: Babylon's lookup of the bake on the CPU (zero off the spheres):
 /// `radiance(R, lod) ((F90 - F0) x + F0 y) + polynomial(n) albedo'`, with Babylon's own
 /// BRDF lookup `(x, y)` at the pixel.
@@ -319,9 +318,7 @@ fn cpu_render(img: &Image, chain: &SeamlessChain, poly: &[[f64; 3]; 9]) -> Vec<[
     (0..img.width * img.height)
         .into_par_iter()
         .map(|i| {
-            let p = Vec3::from_slice(&img.position[i][..3]);
-            let n = Vec3::from_slice(&img.normal[i][..3]);
-            let Some((row, col)) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5) else {
+            let Some((row, col, p, n)) = sphere_pixel(img, i) else {
                 return [0.0; 3];
             };
             let (f0, f90, diffuse) = ROWS[row].terms();
@@ -339,9 +336,39 @@ fn cpu_render(img: &Image, chain: &SeamlessChain, poly: &[[f64; 3]; 9]) -> Vec<[
         .collect()
 }
 
-/// Per pixel of `img`: the brute-force truth from the source (the full BRDF with Babylon's
-/// F0, F90 and diffuse albedo, single scattering), where Babylon's direction `d`
-/// shows the source's `world(d)` ([`babylon::world_dir`] under the babylon profile).
+/// The brute-force truth of row `row`'s material at roughness column `col`, normal `n` and
+/// view direction `v` (towards the eye) in Babylon's world, whose direction `d` shows the
+/// source's `world(d)`: the full BRDF with Babylon's F0, F90 and diffuse albedo, single
+/// scattering, from the `part`-th of `parts` interleaved subsets of the quadrature.
+#[allow(clippy::too_many_arguments)]
+fn truth_at(
+    source: &Source,
+    row: usize,
+    col: usize,
+    n: Vec3,
+    v: Vec3,
+    world: impl Fn(Vec3) -> Vec3,
+    part: usize,
+    parts: usize,
+) -> [f32; 3] {
+    let (f0, f90, diffuse) = ROWS[row].terms();
+    let r = col as f32 / (COLUMNS - 1) as f32;
+    // Schlick with Babylon's F90: F = F0 + (F90 - F0) (1 - v.h)^5.
+    let (s1, s2) = if f90 > 0.0 || f0.iter().any(|f| *f > 0.0) {
+        source.specular_terms_part(world(n), world(v), r, part, parts)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
+    };
+    let e = if diffuse.iter().any(|d| *d > 0.0) {
+        source.diffuse_part(world(n), part, parts)
+    } else {
+        Vec3::ZERO
+    };
+    std::array::from_fn(|c| (f0[c] * s1[c] + (f90 - f0[c]) * s2[c] + diffuse[c] * e[c]) * EXPOSURE)
+}
+
+/// Per pixel of `img`: the brute-force truth ([`truth_at`], the whole quadrature) at the
+/// normal and position Babylon shaded with (zero off the spheres).
 fn truth_render(
     img: &Image,
     source: &Source,
@@ -349,47 +376,36 @@ fn truth_render(
 ) -> Vec<[f32; 3]> {
     (0..img.width * img.height)
         .into_par_iter()
-        .map(|i| {
-            let p = Vec3::from_slice(&img.position[i][..3]);
-            let n = Vec3::from_slice(&img.normal[i][..3]);
-            let Some((row, col)) = sphere_of(p).filter(|_| img.normal[i][3] > 0.5) else {
-                return [0.0; 3];
-            };
-            let (f0, f90, diffuse) = ROWS[row].terms();
-            let r = col as f32 / (COLUMNS - 1) as f32;
-            let v = (img.eye - p).normalize();
-            // Schlick with Babylon's F90: F = F0 + (F90 - F0) (1 - v.h)^5.
-            let (s1, s2) = if f90 > 0.0 || f0.iter().any(|f| *f > 0.0) {
-                source.specular_terms(world(n), world(v), r)
-            } else {
-                (Vec3::ZERO, Vec3::ZERO)
-            };
-            let e = if diffuse.iter().any(|d| *d > 0.0) {
-                source.diffuse(world(n))
-            } else {
-                Vec3::ZERO
-            };
-            std::array::from_fn(|c| {
-                (f0[c] * s1[c] + (f90 - f0[c]) * s2[c] + diffuse[c] * e[c]) * EXPOSURE
-            })
+        .map(|i| match sphere_pixel(img, i) {
+            Some((row, col, p, n)) => {
+                truth_at(source, row, col, n, (img.eye - p).normalize(), &world, 0, 1)
+            }
+            None => [0.0; 3],
         })
         .collect()
+}
+
+/// Where pixel `(0, 0)`'s corner lies in Babylon's world (x, y; render targets are read
+/// bottom row first, so y grows upwards), and a pixel's width in world units: the
+/// orthographic camera the page sets up, centred on the grid.
+fn grid_origin(img: &Image) -> (f32, f32, f32) {
+    let px = SPACING / CELL as f32;
+    let (cx, cy) = (
+        (COLUMNS - 1) as f32 * SPACING / 2.0,
+        -((ROWS.len() - 1) as f32) * SPACING / 2.0,
+    );
+    (
+        cx - img.width as f32 * px / 2.0,
+        cy - img.height as f32 * px / 2.0,
+        px,
+    )
 }
 
 /// Per sphere: the mean luminance over its cell of the supersampled truth, from `SS x SS`
 /// sub-pixels a pixel placed on the analytic sphere (orthographic camera, as the page sets
 /// it up), where Babylon's direction `d` shows the source's `world(d)`.
 fn truth_means_ss(img: &Image, source: &Source, world: impl Fn(Vec3) -> Vec3 + Sync) -> Vec<f64> {
-    let rows = ROWS.len();
-    let px = SPACING / CELL as f32;
-    let (cx, cy) = (
-        (COLUMNS - 1) as f32 * SPACING / 2.0,
-        -((rows - 1) as f32) * SPACING / 2.0,
-    );
-    let (x0, y0) = (
-        cx - img.width as f32 * px / 2.0,
-        cy - img.height as f32 * px / 2.0,
-    );
+    let (x0, y0, px) = grid_origin(img);
     let subs = SS * SS;
     let sums: Vec<(usize, f64)> = (0..img.width * img.height * subs)
         .into_par_iter()
@@ -408,25 +424,11 @@ fn truth_means_ss(img: &Image, source: &Source, world: impl Fn(Vec3) -> Vec3 + S
             let n = Vec3::new(dx, dy, -(1.0 - d2).sqrt());
             let p = Vec3::new(col as f32 * SPACING, -(row as f32) * SPACING, 0.0) + n;
             let v = (img.eye - p).normalize();
-            let (f0, f90, diffuse) = ROWS[row].terms();
-            let r = col as f32 / (COLUMNS - 1) as f32;
-            let (s1, s2) = if f90 > 0.0 || f0.iter().any(|f| *f > 0.0) {
-                source.specular_terms_part(world(n), world(v), r, s, subs)
-            } else {
-                (Vec3::ZERO, Vec3::ZERO)
-            };
-            let e = if diffuse.iter().any(|d| *d > 0.0) {
-                source.diffuse_part(world(n), s, subs)
-            } else {
-                Vec3::ZERO
-            };
-            let c: [f32; 3] = std::array::from_fn(|c| {
-                (f0[c] * s1[c] + (f90 - f0[c]) * s2[c] + diffuse[c] * e[c]) * EXPOSURE
-            });
+            let c = truth_at(source, row, col, n, v, &world, s, subs);
             Some((row * COLUMNS + col, lum(c)))
         })
         .collect();
-    let mut out = vec![0.0; rows * COLUMNS];
+    let mut out = vec![0.0; ROWS.len() * COLUMNS];
     for (k, v) in sums {
         out[k] += v / subs as f64;
     }
@@ -439,15 +441,7 @@ fn means_ss(img: &Image) -> Vec<f64> {
     let Some(ss) = &img.shaded_ss else {
         return out;
     };
-    let px = SPACING / CELL as f32;
-    let (cx, cy) = (
-        (COLUMNS - 1) as f32 * SPACING / 2.0,
-        -((ROWS.len() - 1) as f32) * SPACING / 2.0,
-    );
-    let (x0, y0) = (
-        cx - img.width as f32 * px / 2.0,
-        cy - img.height as f32 * px / 2.0,
-    );
+    let (x0, y0, px) = grid_origin(img);
     for (i, c) in ss.iter().enumerate() {
         let (x, y) = ((i % img.width) as f32 + 0.5, (i / img.width) as f32 + 0.5);
         if let Some((row, col)) = sphere_of(Vec3::new(x0 + x * px, y0 + y * px, 0.0)) {
@@ -564,14 +558,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         [flag, f] if flag == "--json" => Some(PathBuf::from(f)),
         _ => return Err("usage: cargo xtask renders [--json FILE]".into()),
     };
-    let exe = match crate::browser::install() {
-        Ok(e) => e,
-        Err(why) => {
-            return crate::skip(
-                "renders",
-                &format!("Chromium cannot be installed here: {why}"),
-            )
-        }
+    let Some(exe) = crate::browser::chromium_or_skip("renders")? else {
+        return Ok(());
     };
     let work = root().join("target/renders/babylon");
     let _ = std::fs::remove_dir_all(&work);
@@ -667,7 +655,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "Babylon's own route shows the HDRI at {frame_name}, not where the babylon profile puts it (d.z, d.y, d.x)"
         ));
     }
-    let truth_b = truth_render(&b, &source, frame);
+    // Past that check (b)'s frame is the profile's, so where Babylon shaded the same pixels
+    // with the same normals (one scene, one camera) its truth is (a)'s, not computed again.
+    let same_pixels = b.normal == a.normal && b.position == a.position;
+    let truth_b = if same_pixels {
+        truth.clone()
+    } else {
+        truth_render(&b, &source, frame)
+    };
     let b_truth = per_sphere(&b, &truth_b);
     save_png(
         b.width,
@@ -677,10 +672,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
     )?;
 
     // The means against the truth, all supersampled SS x SS.
-    let (truth_a, truth_b) = (
-        truth_means_ss(&a, &source, babylon::world_dir),
-        truth_means_ss(&b, &source, frame),
-    );
+    // The supersampled truth depends on the grid and the eye alone (the analytic sphere).
+    let truth_a = truth_means_ss(&a, &source, babylon::world_dir);
+    let truth_b = if (b.width, b.height, b.eye) == (a.width, a.height, a.eye) {
+        truth_a.clone()
+    } else {
+        truth_means_ss(&b, &source, frame)
+    };
     let (mean_a, mean_b) = (means_ss(&a), means_ss(&b));
     println!("renders: babylon, mean luminance error against the brute force (c), {SS} x {SS} sub-pixels a pixel: iblbake's .env (a), Babylon's own prefiltering (b)");
     let mut report = Vec::new();
