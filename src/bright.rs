@@ -16,11 +16,7 @@ pub const DEFAULT_MAX: usize = 1 << 18;
 /// Bright pixels per side of a [`Tile`].
 pub const TILE: usize = 8;
 
-/// Rec. 709 luminance of linear RGB.
-#[inline]
-pub fn luminance(p: [f32; 3]) -> f64 {
-    0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
-}
+pub use crate::colour::luminance;
 
 /// One source pixel integrated exactly.
 #[derive(Clone, Debug)]

@@ -23,6 +23,7 @@ pub mod batch;
 pub mod brdf;
 pub mod bright;
 pub mod cache;
+pub mod colour;
 pub(crate) mod commit;
 pub mod cube;
 pub mod encode;

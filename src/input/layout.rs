@@ -10,7 +10,7 @@
 //! the cube itself (`Cube::resampled`).
 
 use super::Environment;
-use crate::bright::luminance;
+use crate::colour::luminance;
 use crate::cube::{self, Cube, Rgb};
 use crate::equirect;
 use rayon::prelude::*;

@@ -2,6 +2,7 @@
 //! from the baked files.
 //!
 //! - [`read`]: a bake directory's files back into cubes, the LUT and SH9 ([`Products`]);
+//! - [`material`]: a sphere's material and where its diffuse term comes from;
 //! - [`shade`]: the split-sum shading of a sphere point (LUT, trilinear chain lookup,
 //!   irradiance or SH9), in linear radiance;
 //! - [`reference`]: the same spheres by brute force from the source environment (the full
@@ -10,6 +11,7 @@
 //! - [`sheet`]: the layout (lat-long strips of every level, the sphere grid, labels), tone
 //!   mapping and PNG encoding.
 
+pub mod material;
 pub mod read;
 pub mod reference;
 pub mod shade;

@@ -11,7 +11,7 @@
 //! Diffuse: 24 x 48 cosine-distributed directions. The source is first box-filtered to at
 //! most 1024 pixels wide.
 
-use super::shade::Material;
+use super::material::Material;
 use crate::bright::luminance;
 use crate::equirect;
 use crate::input::Environment;

@@ -13,25 +13,7 @@ use super::read::Products;
 use crate::cube::SeamlessChain;
 use glam::Vec3;
 
-/// A material of the sphere grid.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Material {
-    /// Base colour (linear).
-    pub base: [f32; 3],
-    /// Metalness.
-    pub metallic: f32,
-    /// Sheen colour (zero: no sheen layer).
-    pub sheen: [f32; 3],
-}
-
-/// Where the diffuse term comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Diffuse {
-    /// The irradiance cube.
-    Cube,
-    /// The SH9 coefficients.
-    Sh9,
-}
+pub use super::material::{Diffuse, Material};
 
 /// The products prepared for lookups.
 pub struct Shader<'a> {
