@@ -33,6 +33,12 @@ pub struct Source {
 const RINGS: usize = 24;
 const AZIMUTHS: usize = 32;
 const DIFFUSE: (usize, usize) = (24, 48);
+/// The most parts [`Source::diffuse_part`] splits its directions into (a power of two that
+/// divides them).
+pub const DIFFUSE_PARTS_MAX: usize = 128;
+/// The most parts [`Source::specular_terms_part`] splits its directions into (a power of
+/// two that divides them).
+pub const SPECULAR_PARTS_MAX: usize = 256;
 
 impl Source {
     /// Prepares `env` (box-filtered by whole factors to at most 1024 pixels wide).
@@ -113,8 +119,9 @@ impl Source {
     }
 
     /// [`Source::specular_terms`] from the `part`-th of `parts` interleaved subsets of its
-    /// azimuths (`parts` divides 32): the mean of the `parts` estimates is the whole
-    /// quadrature, so a pixel supersampled `parts` times costs what one sample does.
+    /// directions (`parts` divides 768, its 24 rings times 32 azimuths; up to 32 parts take
+    /// whole azimuths): the mean of the `parts` estimates is the whole quadrature, so a pixel
+    /// supersampled `parts` times costs what one sample does.
     pub fn specular_terms_part(
         &self,
         n: Vec3,
@@ -148,7 +155,8 @@ impl Source {
             let u = (i as f32 + 0.5) / RINGS as f32;
             let c2 = (1.0 - u) / (1.0 + (a2 - 1.0) * u);
             let (ch, sh) = (c2.sqrt(), (1.0 - c2).max(0.0).sqrt());
-            for &(sp, cp) in azimuths.iter().skip(part % parts).step_by(parts) {
+            let first = (part % parts + parts - (i * AZIMUTHS) % parts) % parts;
+            for &(sp, cp) in azimuths.iter().skip(first).step_by(parts) {
                 let h = (t * (sh * cp) + b * (sh * sp) + n * ch).normalize();
                 let vh = v.dot(h);
                 let l = 2.0 * vh * h - v;
@@ -186,15 +194,17 @@ impl Source {
         self.diffuse_part(n, 0, 1)
     }
 
-    /// [`Source::diffuse`] from the `part`-th of `parts` interleaved subsets of its azimuths
-    /// (`parts` divides 48), as [`Source::specular_terms_part`].
+    /// [`Source::diffuse`] from the `part`-th of `parts` interleaved subsets of its directions
+    /// (`parts` divides 1152, its 24 rings times 48 azimuths, and is at most
+    /// [`DIFFUSE_PARTS_MAX`]), as [`Source::specular_terms_part`].
     pub fn diffuse_part(&self, n: Vec3, part: usize, parts: usize) -> Vec3 {
         let (t, b) = frame(n);
         let mut diff = Vec3::ZERO;
         for i in 0..DIFFUSE.0 {
             let s = ((i as f32 + 0.5) / DIFFUSE.0 as f32).sqrt();
             let c = (1.0 - s * s).sqrt();
-            for j in (part % parts..DIFFUSE.1).step_by(parts) {
+            let first = (part % parts + parts - (i * DIFFUSE.1) % parts) % parts;
+            for j in (first..DIFFUSE.1).step_by(parts) {
                 let phi = 2.0 * PI * (j as f32 + 0.5) / DIFFUSE.1 as f32;
                 diff += self.lookup(&self.dim, t * (s * phi.cos()) + b * (s * phi.sin()) + n * c);
             }

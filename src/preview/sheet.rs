@@ -62,7 +62,7 @@ pub struct Sheet {
 }
 
 /// One brute-force sphere of the sheet against its split-sum twin, both supersampled
-/// [`SUPERSAMPLE`] x [`SUPERSAMPLE`] a pixel.
+/// [`supersample`]`(r)` sub-pixels a side.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct SphereNumbers {
     /// The material's row name.
@@ -79,13 +79,29 @@ pub struct SphereNumbers {
     pub rel_error_of_mean: f64,
 }
 
-/// Sub-pixels a side of each brute-force sphere pixel and of its split-sum twin.
-pub const SUPERSAMPLE: usize = 4;
+/// Sub-pixels a side of each brute-force sphere pixel, and of its split-sum twin, at
+/// roughness `r`: enough that between neighbouring sub-pixels at the sphere's centre the
+/// mirror direction moves at most half the lobe's width `alpha = r^2` (it moves
+/// `4 / (SPHERE ss)` radians), so a sun's or a lamp's highlight is resolved, not hit or missed
+/// by sub-pixel centres: 4 from r = 0.2 up, 16 at r = 0.1 and below (a mirror's highlight is
+/// never resolved; 16 is the cap).
+pub fn supersample(r: f32) -> usize {
+    let alpha = (r * r).max(1e-6);
+    let need = (8.0 / (SPHERE as f32 * alpha)).ceil() as usize;
+    need.clamp(4, 16).next_power_of_two()
+}
 
-/// The unit normal at sub-pixel `(sx, sy)` of `SUPERSAMPLE x SUPERSAMPLE` in sphere pixel
-/// `(x, y)` of a `d x d` square (`None` outside the disc).
-pub fn sub_pixel_normal(x: usize, y: usize, sx: usize, sy: usize, d: usize) -> Option<Vec3> {
-    let s = SUPERSAMPLE as f32;
+/// The unit normal at sub-pixel `(sx, sy)` of `ss x ss` in sphere pixel `(x, y)` of a
+/// `d x d` square (`None` outside the disc).
+pub fn sub_pixel_normal(
+    x: usize,
+    y: usize,
+    sx: usize,
+    sy: usize,
+    ss: usize,
+    d: usize,
+) -> Option<Vec3> {
+    let s = ss as f32;
     let u = 2.0 * (x as f32 + (sx as f32 + 0.5) / s) / d as f32 - 1.0;
     let v = 1.0 - 2.0 * (y as f32 + (sy as f32 + 0.5) / s) / d as f32;
     let r2 = u * u + v * v;
@@ -329,67 +345,61 @@ pub fn render(p: &Products) -> Sheet {
         cv.text(
             LABEL_W + MARGIN,
             ref_top - LINE,
-            "brute force (full BRDF) and |split sum - brute force| / brute force, 4x4 samples a pixel",
+            "brute force (full BRDF) and |split sum - brute force| / brute force, 16x16 samples a pixel at r <= 0.1, 4x4 beyond",
         );
-        // Every sphere pixel is supersampled, SUPERSAMPLE x SUPERSAMPLE sub-pixels, in the
-        // split sum and the brute force alike, so the numbers measure the bake and the split
-        // sum, not which pixel centres hit a sun's mirror image. Material-independent parts,
-        // once per sub-pixel (and roughness): the Lambert term and the two Fresnel halves of
-        // the specular integral.
-        let subs = SUPERSAMPLE * SUPERSAMPLE;
-        let normals: Vec<Option<Vec3>> = (0..SPHERE * SPHERE * subs)
-            .map(|q| {
-                let (k, s) = (q / subs, q % subs);
-                sub_pixel_normal(
-                    k % SPHERE,
-                    k / SPHERE,
-                    s % SUPERSAMPLE,
-                    s / SUPERSAMPLE,
-                    SPHERE,
+        // Every sphere pixel is supersampled, `supersample(r)` sub-pixels a side, in the split
+        // sum and the brute force alike, so the numbers measure the bake and the split sum,
+        // not which pixel centres hit a sun's mirror image. Material-independent parts, once
+        // per sub-pixel: the Lambert term and the two Fresnel halves of the specular integral.
+        let mats: Vec<(Vec3, Vec3, f32, Material)> = refs
+            .iter()
+            .map(|(_, m)| {
+                let base = Vec3::from_array(m.base);
+                (
+                    base,
+                    Vec3::splat(0.04).lerp(base, m.metallic),
+                    m.metallic,
+                    *m,
                 )
             })
             .collect();
-        let terms: Vec<Option<(Vec3, Vec3)>> = (0..COLUMNS * normals.len())
+        // Per material and pixel: the brute force and the split sum summed over its covered
+        // sub-pixels, and how many there are.
+        let px: Vec<Vec<(Vec3, Vec3, usize)>> = (0..COLUMNS * SPHERE * SPHERE)
             .into_par_iter()
             .map(|j| {
-                let (col, q) = (j / normals.len(), j % normals.len());
+                let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
                 let r = col as f32 / (COLUMNS - 1) as f32;
-                // Each sub-pixel takes its own sixteenth of the quadrature's azimuths.
-                normals[q].map(|n| src.specular_terms_part(n, Vec3::Z, r, q % subs, subs))
+                let ss = supersample(r);
+                let subs = ss * ss;
+                let mut acc = vec![(Vec3::ZERO, Vec3::ZERO, 0); mats.len()];
+                for q in 0..subs {
+                    let Some(n) =
+                        sub_pixel_normal(k % SPHERE, k / SPHERE, q % ss, q / ss, ss, SPHERE)
+                    else {
+                        continue;
+                    };
+                    // Each sub-pixel takes its own share of the quadratures.
+                    let sparts = subs.min(super::reference::SPECULAR_PARTS_MAX);
+                    let (s1, s2) = src.specular_terms_part(n, Vec3::Z, r, q % sparts, sparts);
+                    let dparts = subs.min(super::reference::DIFFUSE_PARTS_MAX);
+                    let lambert = src.diffuse_part(n, q % dparts, dparts);
+                    for (a, (base, f0, metallic, m)) in acc.iter_mut().zip(&mats) {
+                        a.0 +=
+                            *f0 * s1 + (Vec3::ONE - *f0) * s2 + *base * (1.0 - metallic) * lambert;
+                        a.1 += shader.shade(n, Vec3::Z, m, r, Diffuse::Cube);
+                        a.2 += 1;
+                    }
+                }
+                acc
             })
             .collect();
-        let lambert: Vec<Vec3> = normals
-            .par_iter()
-            .enumerate()
-            .map(|(q, n)| n.map_or(Vec3::ZERO, |n| src.diffuse_part(n, q % subs, subs)))
-            .collect();
         let lum = |c: Vec3| 0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64;
-        for (ri, (name, m)) in refs.iter().enumerate() {
+        for (ri, (name, _)) in refs.iter().enumerate() {
             let top = ref_top + ri * (2 * CELL + LINE);
             cv.text(MARGIN, top + CELL / 2 - 4, &format!("ref. {name}"));
             cv.text(MARGIN, top + CELL + CELL / 2 - 4, &format!("diff. {name}"));
-            let base = Vec3::from_array(m.base);
-            let f0 = Vec3::splat(0.04).lerp(base, m.metallic);
-            // Per pixel: the brute force and the split sum summed over its covered sub-pixels,
-            // and how many there are.
-            let px: Vec<(Vec3, Vec3, usize)> = (0..COLUMNS * SPHERE * SPHERE)
-                .into_par_iter()
-                .map(|j| {
-                    let (col, k) = (j / (SPHERE * SPHERE), j % (SPHERE * SPHERE));
-                    let r = col as f32 / (COLUMNS - 1) as f32;
-                    let mut acc = (Vec3::ZERO, Vec3::ZERO, 0);
-                    for q in k * subs..(k + 1) * subs {
-                        let Some(n) = normals[q] else { continue };
-                        let (s1, s2) = terms[col * normals.len() + q].expect("same disc");
-                        acc.0 += f0 * s1
-                            + (Vec3::ONE - f0) * s2
-                            + base * (1.0 - m.metallic) * lambert[q];
-                        acc.1 += shader.shade(n, Vec3::Z, m, r, Diffuse::Cube);
-                        acc.2 += 1;
-                    }
-                    acc
-                })
-                .collect();
+            let px: Vec<(Vec3, Vec3, usize)> = px.iter().map(|a| a[ri]).collect();
             let mut errs = Vec::new();
             for col in 0..COLUMNS {
                 let cell = &px[col * SPHERE * SPHERE..(col + 1) * SPHERE * SPHERE];

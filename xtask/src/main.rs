@@ -8,6 +8,7 @@ use std::time::Instant;
 mod accuracy;
 mod bench;
 mod browser;
+mod chains;
 mod claims;
 mod engines;
 mod formats;
@@ -45,9 +46,10 @@ fn main() {
         Some("sheets") => sheets::run(&args[1..]),
         Some("renders") => renders::run(&args[1..]),
         Some("claims") => claims::run(&args[1..]),
+        Some("chains") => chains::run(&args[1..]),
         Some("mutants") => mutants::run(&args[1..]),
         _ => Err(
-            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | renders [--json FILE] | sheets | oiio | engines | formats | golden [--accept-worse] | claims [--list] | mutants [--shard K/N] [--wide] | fuzz [--seconds N] [--targets a,b]>"
+            "usage: cargo xtask <test | bench [--runs N | --sizes] | accuracy [--runs N] | peers [--runs N] | slurm | browser | renders [--json FILE] | sheets | chains [--profile NAME] | oiio | engines | formats | golden [--accept-worse] | claims [--list] | mutants [--shard K/N] [--wide] | fuzz [--seconds N] [--targets a,b]>"
                 .to_string(),
         ),
     };
