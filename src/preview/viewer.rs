@@ -65,7 +65,7 @@ pub fn html(p: &Products) -> Result<String, String> {
     let mut data = String::new();
     let _ = write!(
         data,
-        "{{\"exposure\":{exposure},\"columns\":{COLUMNS},\"cell\":{CELL},\"sphere\":{SPHERE},\"roughness\":{:?},\"specular\":{},\"irradiance\":{},\"lut\":{{\"w\":{},\"h\":{},\"data\":\"{}\"}},\"sh\":{:?},\"rows\":[{}],\"hasSh\":{},\"filament\":{}}}",
+        "{{\"exposure\":{exposure},\"columns\":{COLUMNS},\"cell\":{CELL},\"sphere\":{SPHERE},\"roughness\":{:?},\"specular\":{},\"irradiance\":{},\"lut\":{{\"w\":{},\"h\":{},\"data\":\"{}\"}},\"sh\":{:?},\"rows\":[{}],\"hasSh\":{},\"filament\":{},\"babylon\":{}}}",
         roughness,
         cube_json(spec),
         cube_json(std::slice::from_ref(irr)),
@@ -75,7 +75,16 @@ pub fn html(p: &Products) -> Result<String, String> {
         sh.iter().flatten().map(|v| *v as f32).collect::<Vec<_>>(),
         rows.join(","),
         p.sh9.is_some(),
-        p.profile == crate::Profile::Filament
+        p.profile == crate::Profile::Filament,
+        if p.profile == crate::Profile::Babylon {
+            format!(
+                "[{},{}]",
+                crate::profile::babylon::LOD_GENERATION_SCALE,
+                crate::profile::babylon::MINIMUM_VARIANCE
+            )
+        } else {
+            "null".to_string()
+        }
     );
     Ok(PAGE
         .replace("@TITLE@", &p.title.replace('<', "&lt;"))

@@ -1,6 +1,7 @@
 //! `cargo xtask browser` (part of `cargo xtask test`; one line says it was skipped where
 //! Chromium cannot be installed): the viewer page in a real browser. Installs Debian's
-//! `chromium` when it is missing, writes `iblbake preview --html` of a default sunrise bake,
+//! `chromium` when it is missing, writes `iblbake preview --html` of a sunrise bake (default
+//! profile, then Babylon's, whose chain the page reads at Babylon's log2 lod),
 //! loads it headless with software WebGL2 (SwiftShader), checks the page reports `ok` (its
 //! errors and shader logs land in `#status`), takes a screenshot and compares every sphere of
 //! the grid with the CPU render of the contact sheet, pixel for pixel.
@@ -14,6 +15,12 @@ use std::process::Command;
 /// the GPU's bilinear weights and transcendental functions round differently). Measured
 /// 0.002 to 0.005 levels across runs (SwiftShader, 44 spheres): the bound is 2x the largest.
 const MEAN_LEVELS: f64 = 0.01;
+/// The same for a Babylon bake, whose chain ends at 1 px: from r = 0.8 up Babylon's lod reads
+/// its 1- and 2-px levels, where the GPU's seamless filter weighs a face's few texels unlike
+/// the CPU's seamless chain. Measured 0.004 to 0.08 levels (the largest at r = 1); the bound
+/// is 2.5x that. The page reading the same chain by roughness instead (the lookup before
+/// Babylon's lod was in it) is measured 0.13 to 3.7 levels off from r = 0.1 up.
+const MEAN_LEVELS_BABYLON: f64 = 0.2;
 /// Largest share of a sphere's pixels more than 8 levels apart: none were measured; 0.2 %
 /// allows a few pixels of a sphere (a silhouette pixel whose centre falls the other way).
 const FAR_SHARE: f64 = 0.002;
@@ -99,17 +106,40 @@ pub fn run(args: &[String]) -> Result<(), String> {
     };
     let work = root().join("target/browser-check");
     let _ = std::fs::remove_dir_all(&work);
-    let bake = work.join("sunrise");
+    // The default profile, and Babylon's, whose chain the viewer reads at Babylon's log2 lod.
+    let (mut worst_mean, mut worst_far, mut spheres) = (0.0f64, 0.0f64, 0);
+    for profile in [iblbake::Profile::Default, iblbake::Profile::Babylon] {
+        let (m, f, n) = check_profile(&exe, &work, profile)?;
+        worst_mean = worst_mean.max(m);
+        worst_far = worst_far.max(f);
+        spheres += n;
+    }
+    println!(
+        "browser: {exe} (SwiftShader WebGL2) loaded the viewer of a default and a Babylon bake with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}, Babylon's {MEAN_LEVELS_BABYLON}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.1} %)",
+        100.0 * worst_far,
+        100.0 * FAR_SHARE
+    );
+    Ok(())
+}
+
+/// Loads the viewer of a sunrise bake with `profile` and compares its spheres with the CPU
+/// render: the worst mean difference in levels, the worst far share, and the sphere count.
+fn check_profile(
+    exe: &str,
+    work: &Path,
+    profile: iblbake::Profile,
+) -> Result<(f64, f64, usize), String> {
+    let bake = work.join(format!("sunrise-{profile:?}"));
     iblbake::Bake::new(root().join("fixtures/sunrise.exr"))
         .out_dir(&bake)
+        .profile(profile)
         .force(true)
         .run()
         .map_err(|e| e.to_string())?;
     let products = preview::Products::read(&bake).map_err(|e| e.to_string())?;
-    let page = work.join("view.html");
+    let page = work.join(format!("view-{profile:?}.html"));
     std::fs::write(&page, preview::viewer::html(&products)?).map_err(|e| e.to_string())?;
-    let dom =
-        String::from_utf8_lossy(&headless(&exe, &page, 20_000, &["--dump-dom"])?).into_owned();
+    let dom = String::from_utf8_lossy(&headless(exe, &page, 20_000, &["--dump-dom"])?).into_owned();
     let status = dom
         .split("<div id=\"status\">")
         .nth(1)
@@ -118,12 +148,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .to_string();
     if status != "ok" {
         return Err(format!(
-            "the viewer page did not load cleanly: #status = {status}"
+            "{profile:?}: the viewer page did not load cleanly: #status = {status}"
         ));
     }
-    let shot = work.join("view.png");
+    let shot = work.join(format!("view-{profile:?}.png"));
     headless(
-        &exe,
+        exe,
         &page,
         20_000,
         &[&format!("--screenshot={}", shot.display())],
@@ -138,6 +168,11 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .filter(|(n, _, _)| !n.starts_with("cloth"))
         .collect();
     let pad = (sheet::CELL - sheet::SPHERE) / 2;
+    let bound = if profile == iblbake::Profile::Babylon {
+        MEAN_LEVELS_BABYLON
+    } else {
+        MEAN_LEVELS
+    };
     let (mut worst_mean, mut worst_far, mut spheres) = (0.0f64, 0.0f64, 0);
     for (ri, (name, m, from)) in rows.iter().enumerate() {
         let cpu = sheet::sphere_row(&shader, m, *from, exposure);
@@ -165,19 +200,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             worst_mean = worst_mean.max(mean);
             worst_far = worst_far.max(share);
             spheres += 1;
-            if mean > MEAN_LEVELS || share > FAR_SHARE {
+            if mean > bound || share > FAR_SHARE {
                 return Err(format!(
-                    "{name}, r {:.1}: the browser's sphere is {mean:.2} levels from the CPU render on average, {:.1} % of its pixels more than 8 apart",
+                    "{profile:?}: {name}, r {:.1}: the browser's sphere is {mean:.2} levels from the CPU render on average, {:.1} % of its pixels more than 8 apart",
                     col as f64 / (sheet::COLUMNS - 1) as f64,
                     100.0 * share
                 ));
             }
         }
     }
-    println!(
-        "browser: {exe} (SwiftShader WebGL2) loaded the viewer with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.1} %)",
-        100.0 * worst_far,
-        100.0 * FAR_SHARE
-    );
-    Ok(())
+    Ok((worst_mean, worst_far, spheres))
 }
