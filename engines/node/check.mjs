@@ -116,8 +116,8 @@ for (const [product, defaultFile] of [["specular", "specular.ktx2"], ["skybox", 
   const file = info.files[0].path;
   const bytes = new Uint8Array(fs.readFileSync(path.join(filamentDir, file)));
   const own = readKtx1(bytes); // validated before the WASM sees it: a bad file aborts it
-  check(own.h.glInternalFormat === 0x8c3a && own.h.glType === 0x8c3b && own.h.glFormat === 0x1907,
-    `${file}: R11F_G11F_B10F / UNSIGNED_INT_10F_11F_11F_REV / RGB`);
+  check(own.h.glInternalFormat === 0x8c3a && own.h.glType === 0x8c3a && own.h.glFormat === 0x1907,
+    `${file}: R11F_G11F_B10F in cmgen's header form (glType 0x8C3A) / RGB`);
   const ktx = new M.Ktx1Bundle(M.Buffer(bytes));
   const levels = ktx.getNumMipLevels();
   check(ktx.isCubemap(), `${file}: Filament sees a cubemap`);

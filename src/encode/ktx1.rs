@@ -1,6 +1,6 @@
 //! KTX 1.1 writing and reading, for engines that load KTX1 cubes (Filament's `Ktx1Reader`):
-//! RGB texels as R11F_G11F_B10F (`UNSIGNED_INT_10F_11F_11F_REV`, the KTX1 specification's
-//! form), RGB16F or RGB32F; every level of the chain, faces in `+X, -X, +Y, -Y, +Z, -Z`
+//! RGB texels as R11F_G11F_B10F (in cmgen's header form, which Filament's texture loader
+//! takes), RGB16F or RGB32F; every level of the chain, faces in `+X, -X, +Y, -Y, +Z, -Z`
 //! order; key/value pairs as NUL-terminated strings.
 
 use super::Precision;
@@ -16,8 +16,12 @@ pub const IDENTIFIER: [u8; 12] = [
 pub fn gl_format(precision: Precision) -> Option<[u32; 5]> {
     const RGB: u32 = 0x1907;
     Some(match precision {
-        // UNSIGNED_INT_10F_11F_11F_REV, R11F_G11F_B10F
-        Precision::B10g11r11 => [0x8C3B, 4, RGB, 0x8C3A, RGB],
+        // R11F_G11F_B10F as cmgen writes it: glType and glBaseInternalFormat the internal
+        // format's enum, glTypeSize 1. Filament's web build aborts on the KTX1 specification's
+        // form (glType UNSIGNED_INT_10F_11F_11F_REV, size 4, base RGB) when it makes the
+        // texture ("combination of internal format=29 and {format=4, type=15} is not
+        // supported"; `cargo xtask renders`), though its Ktx1Bundle parses either.
+        Precision::B10g11r11 => [0x8C3A, 1, RGB, 0x8C3A, 0x8C3A],
         // HALF_FLOAT, RGB16F
         Precision::Half => [0x140B, 2, RGB, 0x881B, RGB],
         // FLOAT, RGB32F

@@ -74,6 +74,16 @@ pub fn chromium_or_skip(what: &str) -> Result<Option<String>, String> {
 /// Runs Chromium headless on `page` with software WebGL2 (SwiftShader), until the page has
 /// been idle for `budget_ms` of virtual time; returns its stdout.
 pub fn headless(exe: &str, page: &Path, budget_ms: u64, extra: &[&str]) -> Result<Vec<u8>, String> {
+    headless_url(exe, &format!("file://{}", page.display()), budget_ms, extra)
+}
+
+/// [`headless`] on a URL.
+pub fn headless_url(
+    exe: &str,
+    url: &str,
+    budget_ms: u64,
+    extra: &[&str],
+) -> Result<Vec<u8>, String> {
     let o = Command::new(exe)
         .args([
             "--headless",
@@ -85,7 +95,7 @@ pub fn headless(exe: &str, page: &Path, budget_ms: u64, extra: &[&str]) -> Resul
         ])
         .arg(format!("--virtual-time-budget={budget_ms}"))
         .args(extra)
-        .arg(format!("file://{}", page.display()))
+        .arg(url)
         .output()
         .map_err(|e| format!("{exe}: {e}"))?;
     if !o.status.success() {

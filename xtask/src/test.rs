@@ -64,7 +64,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         // The viewer page in headless Chromium (installs Debian's chromium; skipped in one
         // line where it cannot be installed).
         ("browser", crate::browser::run),
-        // Babylon.js renders a --profile babylon bake in headless Chromium.
+        // Babylon.js and Filament render their profiles' bakes in headless Chromium.
         ("renders", crate::renders::run),
     ];
     for (name, check) in checks {

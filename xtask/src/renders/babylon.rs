@@ -1,6 +1,4 @@
-//! `cargo xtask renders [--json FILE]` (part of `cargo xtask test`; one line says it was
-//! skipped where Chromium cannot be installed): an engine renders a bake. Today: Babylon.js
-//! (npm `@babylonjs/core`, in headless Chromium on SwiftShader's WebGL2) draws a grid of
+//! Babylon.js (npm `@babylonjs/core`, in headless Chromium on SwiftShader's WebGL2) draws a grid of
 //! spheres lit only by the environment (`engines/web/babylon-render.html`) three ways:
 //! - (a) from a `--profile babylon` bake of `fixtures/sunrise.exr` (its `.env`);
 //! - (b) from Babylon's own route: `HDRCubeTexture` prefiltering the same HDRI on the GPU at
@@ -31,15 +29,15 @@
 //! are supersampled `SS x SS`: routes (a) and (b) rendered that much larger and box-averaged,
 //! the truth at the same sub-pixels on the analytic sphere.
 
+use super::common::{floats, lum, median, save_png, write_hdr, Sums};
 use crate::root;
-use base64::Engine as _;
 use glam::Vec3;
 use iblbake::cube::{Cube, SeamlessChain};
 use iblbake::encode::env;
 use iblbake::preview::reference::Source;
 use iblbake::profile::babylon;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Pixels per sphere cell.
 const CELL: usize = 64;
@@ -140,20 +138,6 @@ fn sphere_of(p: Vec3) -> Option<(usize, usize)> {
     let row = (-p.y / SPACING).round();
     ((0.0..COLUMNS as f32).contains(&col) && (0.0..ROWS.len() as f32).contains(&row))
         .then_some((row as usize, col as usize))
-}
-
-fn floats(b64: &serde_json::Value) -> Result<Vec<[f32; 4]>, String> {
-    let bytes = base64::engine::general_purpose::STANDARD
-        .decode(b64.as_str().ok_or("an image is not a string")?)
-        .map_err(|e| format!("base64: {e}"))?;
-    Ok(bytes
-        .chunks_exact(16)
-        .map(|c| {
-            std::array::from_fn(|k| {
-                f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]])
-            })
-        })
-        .collect())
 }
 
 /// Renders the grid in Babylon from `file` (`route`: "env" for a `.env`, "hdr" for Babylon's
@@ -264,41 +248,6 @@ fn variant(
     let (bytes, _) =
         env::encode(&turned, poly, babylon::LOD_GENERATION_SCALE).map_err(|e| e.to_string())?;
     std::fs::write(path, bytes).map_err(|e| e.to_string())
-}
-
-/// Per-pixel luminances of one render beside another, summed per sphere.
-#[derive(Clone, Copy, Default)]
-struct Sums {
-    got: f64,
-    want: f64,
-    diff2: f64,
-    count: usize,
-}
-
-impl Sums {
-    fn add(&mut self, got: f64, want: f64) {
-        self.got += got;
-        self.want += want;
-        self.diff2 += (got - want) * (got - want);
-        self.count += 1;
-    }
-    fn mean(&self) -> (f64, f64) {
-        let c = self.count.max(1) as f64;
-        (self.got / c, self.want / c)
-    }
-    /// The relative error of the mean, and the relative RMS per pixel.
-    fn errors(&self) -> (f64, f64) {
-        let (g, w) = self.mean();
-        let c = self.count.max(1) as f64;
-        (
-            (g - w) / w.max(1e-12),
-            (self.diff2 / c).sqrt() / w.max(1e-12),
-        )
-    }
-}
-
-fn lum(c: [f32; 3]) -> f64 {
-    iblbake::bright::luminance(c)
 }
 
 /// Pixel `i` of `img`, when Babylon shaded a sphere there: its sphere's (row, column), and
@@ -508,59 +457,13 @@ fn per_sphere(img: &Image, want: &[[f32; 3]]) -> Vec<Sums> {
     sums
 }
 
-/// Writes renders one above the other, `4x / (1 + 4x)` per channel then sRGB.
-fn save_png(w: usize, h: usize, images: &[&[[f32; 3]]], path: &Path) -> Result<(), String> {
-    let mut out = image::RgbImage::new(w as u32, (images.len() * h) as u32);
-    let tone = |v: f32| {
-        let v = (v * 4.0 / (1.0 + v * 4.0)).clamp(0.0, 1.0);
-        let s = if v <= 0.0031308 {
-            12.92 * v
-        } else {
-            1.055 * v.powf(1.0 / 2.4) - 0.055
-        };
-        (255.0 * s).round() as u8
-    };
-    for (k, img) in images.iter().enumerate() {
-        for y in 0..h {
-            for x in 0..w {
-                // Render targets are read bottom row first.
-                let c = img[(h - 1 - y) * w + x];
-                out.put_pixel(x as u32, (k * h + y) as u32, image::Rgb(c.map(tone)));
-            }
-        }
-    }
-    out.save(path)
-        .map_err(|e| format!("{}: {e}", path.display()))
-}
-
 fn shaded_rgb(img: &Image) -> Vec<[f32; 3]> {
     img.shaded.iter().map(|p| [p[0], p[1], p[2]]).collect()
 }
 
 /// Writes the source as Radiance `.hdr`, the format Babylon's `HDRCubeTexture` reads.
-fn write_hdr(env: &iblbake::Environment, path: &Path) -> Result<(), String> {
-    let px: Vec<image::Rgb<f32>> = env.pixels.iter().map(|p| image::Rgb(*p)).collect();
-    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(f))
-        .encode(&px, env.width, env.height)
-        .map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// The median of `v`.
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
-}
-
-pub fn run(args: &[String]) -> Result<(), String> {
-    let json_out: Option<PathBuf> = match args {
-        [] => None,
-        [flag, f] if flag == "--json" => Some(PathBuf::from(f)),
-        _ => return Err("usage: cargo xtask renders [--json FILE]".into()),
-    };
-    let Some(exe) = crate::browser::chromium_or_skip("renders")? else {
-        return Ok(());
-    };
+/// Babylon's renders, checked; returns the per-sphere report.
+pub(super) fn run(exe: &str) -> Result<Vec<serde_json::Value>, String> {
     let work = root().join("target/renders/babylon");
     let _ = std::fs::remove_dir_all(&work);
     let input = root().join("fixtures/sunrise.exr");
@@ -586,7 +489,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let source = Source::new(&env);
 
     // (a), and its match with the CPU render of Babylon's lookup.
-    let a = render(&exe, &work, &good, "env", "bake", SS)?;
+    let a = render(exe, &work, &good, "env", "bake", SS)?;
     let cpu = cpu_render(&a, &seamless, &poly);
     let truth = truth_render(&a, &source, babylon::world_dir);
     let a_cpu = per_sphere(&a, &cpu);
@@ -622,7 +525,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     );
     // A mirrored or turned file must fail that match.
     for (tag, file) in [("mirrored", &mirrored), ("turned", &turned)] {
-        let img = render(&exe, &work, file, "env", tag, 1)?;
+        let img = render(exe, &work, file, "env", tag, 1)?;
         let worst = per_sphere(&img, &cpu)
             .iter()
             .skip(METAL_ROW * COLUMNS)
@@ -644,7 +547,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     // (b): Babylon's own prefiltering of the HDRI. Which way it turns the HDRI is found from its
     // mirror sphere (the frame among the eight turns and mirrors about +Y that fits it best),
     // and its truth is the brute force in that frame.
-    let b = render(&exe, &work, &hdr, "hdr", "babylon-prefilter", SS)?;
+    let b = render(exe, &work, &hdr, "hdr", "babylon-prefilter", SS)?;
     let (frame_name, frame, frame_rms) = orientation_of(&b, &seamless);
     println!(
         "renders: babylon's own route shows the source's direction {frame_name} at its lookup d (mirror sphere {:.1} % RMS from that; the babylon profile shows (d.z, d.y, d.x))",
@@ -762,13 +665,6 @@ pub fn run(args: &[String]) -> Result<(), String> {
     println!(
         "renders: babylon, iblbake's .env is the nearer to the truth on every diffuse sphere, and on {nearer} of {dielectrics} dielectric spheres"
     );
-    println!("renders: images in {}", work.display());
-    if let Some(path) = json_out {
-        std::fs::write(
-            &path,
-            serde_json::to_string_pretty(&report).unwrap_or_default(),
-        )
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    Ok(())
+    println!("renders: babylon's images in {}", work.display());
+    Ok(report)
 }
