@@ -2,7 +2,7 @@
 //! spheres lit only by an `IndirectLight` made from a `--profile filament` bake of
 //! `fixtures/sunrise.exr` (`engines/web/filament-render.html`): the KTX1 chain as its
 //! reflections, `sh.txt`'s nine coefficients as its irradiance. The spheres are a GLB made here
-//! (glTF metallic-roughness, gltfio's ubershaders: white dielectric, gold, white metal;
+//! (`glb.rs`; glTF metallic-roughness, gltfio's ubershaders: white dielectric, gold, white metal;
 //! r = 0, 0.1, .., 1), and a second GLB of the same spheres in gltfio's unlit material with
 //! each vertex's normal as its colour gives the normal each pixel was shaded with.
 //!
@@ -45,8 +45,6 @@ const COLUMNS: usize = 11;
 const SPACING: f32 = 2.5;
 /// Sub-pixels a side of the supersampled render the truth is compared with.
 const SS: usize = 4;
-/// Latitude rings and longitude sectors of each sphere's mesh.
-const SEGMENTS: (usize, usize) = (96, 192);
 /// The direction to the eye at every pixel: Filament's shaders take an orthographic camera's
 /// backward axis as the view vector (`shading_view`), not the direction to its position.
 const VIEW: Vec3 = Vec3::Z;
@@ -155,101 +153,6 @@ fn sphere_pixel(img: &Image, i: usize) -> Option<(usize, usize, Vec3, Vec3)> {
     let (row, col) = sphere_of(x0 + x * px, y0 + y * px)?;
     let centre = Vec3::new(col as f32 * SPACING, -(row as f32) * SPACING, 0.0);
     Some((row, col, n, centre + n))
-}
-
-/// The spheres as a GLB: one mesh per sphere (a UV sphere of radius 1), either in glTF's
-/// metallic-roughness material or, with `normals`, in the unlit material with each vertex's
-/// normal `n` as its colour `(n + 1) / 2`.
-fn glb(normals: bool) -> Vec<u8> {
-    let (rings, sectors) = SEGMENTS;
-    let (mut pos, mut nor, mut col, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for i in 0..=rings {
-        let theta = std::f32::consts::PI * i as f32 / rings as f32;
-        for j in 0..=sectors {
-            let phi = 2.0 * std::f32::consts::PI * j as f32 / sectors as f32;
-            let n = [
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                -theta.sin() * phi.sin(),
-            ];
-            pos.extend(n);
-            nor.extend(n);
-            col.extend(n.map(|v| 0.5 * v + 0.5));
-        }
-    }
-    for i in 0..rings as u32 {
-        for j in 0..sectors as u32 {
-            let (a, b) = (
-                i * (sectors as u32 + 1) + j,
-                (i + 1) * (sectors as u32 + 1) + j,
-            );
-            idx.extend([a, b, a + 1, a + 1, b, b + 1]);
-        }
-    }
-    let verts = pos.len() / 3;
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    for (data, target) in [(&pos, 34962), (&nor, 34962), (&col, 34962)] {
-        views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": data.len() * 4, "target": target}));
-        bin.extend(data.iter().flat_map(|v| v.to_le_bytes()));
-    }
-    views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": idx.len() * 4, "target": 34963}));
-    bin.extend(idx.iter().flat_map(|v| v.to_le_bytes()));
-    let accessors = serde_json::json!([
-        {"bufferView": 0, "componentType": 5126, "count": verts, "type": "VEC3", "min": [-1.0, -1.0, -1.0], "max": [1.0, 1.0, 1.0]},
-        {"bufferView": 1, "componentType": 5126, "count": verts, "type": "VEC3"},
-        {"bufferView": 2, "componentType": 5126, "count": verts, "type": "VEC3"},
-        {"bufferView": 3, "componentType": 5125, "count": idx.len(), "type": "SCALAR"},
-    ]);
-    let (mut nodes, mut meshes, mut materials) = (Vec::new(), Vec::new(), Vec::new());
-    for (ri, row) in ROWS.iter().enumerate() {
-        for c in 0..COLUMNS {
-            let k = ri * COLUMNS + c;
-            let mut attributes = serde_json::json!({"POSITION": 0, "NORMAL": 1});
-            if normals {
-                attributes["COLOR_0"] = 2.into();
-                materials.push(serde_json::json!({"pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0]}, "extensions": {"KHR_materials_unlit": {}}}));
-            } else {
-                let [r, g, b] = row.base;
-                materials.push(serde_json::json!({"pbrMetallicRoughness": {"baseColorFactor": [r, g, b, 1.0], "metallicFactor": row.metallic, "roughnessFactor": c as f32 / (COLUMNS - 1) as f32}}));
-            }
-            meshes.push(serde_json::json!({"primitives": [{"attributes": attributes, "indices": 3, "material": k}]}));
-            nodes.push(serde_json::json!({"mesh": k, "translation": [c as f32 * SPACING, -(ri as f32) * SPACING, 0.0]}));
-        }
-    }
-    let mut gltf = serde_json::json!({
-        "asset": {"version": "2.0", "generator": "iblbake xtask renders"},
-        "scene": 0, "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
-        "nodes": nodes, "meshes": meshes, "materials": materials,
-        "buffers": [{"byteLength": bin.len()}], "bufferViews": views, "accessors": accessors,
-    });
-    if normals {
-        gltf["extensionsUsed"] = serde_json::json!(["KHR_materials_unlit"]);
-    }
-    let mut json = serde_json::to_vec(&gltf).unwrap_or_default();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    for v in [
-        0x4654_6C67u32,
-        2,
-        total as u32,
-        json.len() as u32,
-        0x4E4F_534A,
-    ] {
-        out.extend(v.to_le_bytes());
-    }
-    out.extend(&json);
-    for v in [bin.len() as u32, 0x004E_4942] {
-        out.extend(v.to_le_bytes());
-    }
-    out.extend(&bin);
-    out
 }
 
 /// `python3 -m http.server` on a free loopback port, serving the repository; stopped on drop.
@@ -627,8 +530,15 @@ pub(super) fn run(exe: &str) -> Result<Vec<serde_json::Value>, String> {
         lut: products.lut.ok_or("the filament bake has no LUT")?,
         sh,
     };
-    std::fs::write(work.join("lit.glb"), glb(false)).map_err(|e| e.to_string())?;
-    std::fs::write(work.join("normals.glb"), glb(true)).map_err(|e| e.to_string())?;
+    let rows: Vec<(&str, [f32; 3], f32)> =
+        ROWS.iter().map(|r| (r.name, r.base, r.metallic)).collect();
+    for (file, normals) in [("lit.glb", false), ("normals.glb", true)] {
+        std::fs::write(
+            work.join(file),
+            super::glb::glb(&rows, COLUMNS, SPACING, normals),
+        )
+        .map_err(|e| e.to_string())?;
+    }
     let raw = read_ktx1(&ibl)?;
     let mirrored = work.join("mirrored_ibl.ktx");
     variant(&raw, |s| Vec3::new(-s.x, s.y, s.z), &mirrored)?;

@@ -6,13 +6,15 @@
 //!   prefiltering of the HDRI;
 //! - `filament.rs`: Filament (npm `filament`, gltfio's ubershaders) from a
 //!   `--profile filament` bake's KTX1 and SH;
-//! - `common.rs`: what both share (the pages' float images, per-sphere sums, PNGs).
+//! - `common.rs`: what both share (the pages' float images, per-sphere sums, PNGs);
+//! - `glb.rs`: the sphere grid as a GLB, for Filament's gltfio.
 //!
 //! `--json FILE` writes every engine's, route's and sphere's numbers.
 
 mod babylon;
 mod common;
 mod filament;
+mod glb;
 
 use std::path::PathBuf;
 
