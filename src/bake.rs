@@ -296,7 +296,7 @@ impl Options {
         crate::limits::check_memory(&format!("a bake at --size {}", self.size), need)
             .map_err(Error::Option)?;
         self.precision.available()?;
-        self.profile.check(self)?;
+        self.profile.check(&self.profile_request())?;
         if let Some(z) = self.zstd {
             if !(1..=22).contains(&z) {
                 return bad(format!("--zstd {z} is outside 1..=22"));
@@ -372,6 +372,22 @@ impl Options {
         };
         plan.get(k)
             .is_some_and(|l| !specular::copies_skybox(lobe, l.roughness, l.samples))
+    }
+
+    /// The parts of these options a profile checks.
+    pub fn profile_request(&self) -> crate::profile::Request {
+        crate::profile::Request {
+            format: self.format,
+            latlong: self.latlong,
+            precision: self.precision,
+            zstd: self.zstd,
+            scene_plan: self.scene_plan.is_some(),
+            products: self.products,
+            chain_size: self.chain_size(),
+            specular_levels: self.specular_levels,
+            smallest_specular: self.specular_plan().last().map(|l| l.size),
+            smallest_sheen: self.sheen_plan().last().map(|l| l.size),
+        }
     }
 
     /// Face width of specular level 0.

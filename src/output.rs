@@ -393,7 +393,9 @@ pub fn write(
         (opts.latlong && opts.format.exr()).then_some((loaded.env.width, loaded.env.height));
     let mut products = ProductsInfo::default();
     let mut clamped = 0;
-    let name = opts.profile.base_name(opts, input_path, out_dir);
+    let name = opts
+        .profile
+        .base_name(opts.name.as_deref(), input_path, out_dir);
     let sh = baked.sh9.as_ref();
     // The cube chains are most of the bytes: encoded in parallel, staged in this order.
     let cube_chains: Vec<(&str, &[Cube], LatlongViews)> = [
@@ -420,7 +422,9 @@ pub fn write(
     let encoded: Vec<(CubeFile, Result<EncodedCube>)> = cube_chains
         .par_iter()
         .map(|&(product, chain, latlong)| {
-            let target = opts.profile.cube_file(product, &name, opts, sh);
+            let target = opts
+                .profile
+                .cube_file(product, &name, (opts.precision, opts.zstd), sh);
             let e = encode_cube(product, chain, opts, &target, latlong);
             (target, e)
         })

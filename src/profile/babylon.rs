@@ -20,8 +20,8 @@
 //!   Babylon's default PBR path makes of it (harmonics, [`evaluate`]) is `E / pi` in the lookup
 //!   frame at the normal.
 
+use super::Request;
 use super::{Container, CubeFile};
-use crate::bake::Options;
 use crate::encode::Precision;
 use crate::error::{Error, Result};
 use crate::products::sh9::Sh9;
@@ -73,41 +73,41 @@ pub fn roughness(k: usize, levels: usize) -> f32 {
 
 /// What Babylon's reader and shader can take: a power-of-two chain to 1 px, KTX2 beside it,
 /// no sheen chain, no scene plan.
-pub fn check(opts: &Options) -> Result<()> {
+pub fn check(req: &Request) -> Result<()> {
     let bad = |m: String| Err(Error::Option(m));
     if !cfg!(feature = "ldr") {
         return bad("--profile babylon writes PNG faces, which needs the `ldr` feature".into());
     }
-    if opts.format != crate::OutputFormat::Ktx2 || opts.latlong {
+    if req.format != crate::OutputFormat::Ktx2 || req.latlong {
         return bad(
             "--profile babylon writes a .env (and KTX2 beside it): drop --format exr/both and --latlong"
                 .into(),
         );
     }
-    if opts.products.contains(crate::Products::SHEEN) {
+    if req.products.contains(crate::Products::SHEEN) {
         return bad(
             "--profile babylon writes no sheen chain (Babylon's sheen reads the specular .env): drop sheen from --products"
                 .into(),
         );
     }
-    if opts.scene_plan.is_some() {
+    if req.scene_plan {
         return bad(
             "--profile babylon does not take --scene (its chain's roughness per level is fixed by Babylon's lod)"
                 .into(),
         );
     }
-    if opts.products.contains(crate::Products::SPECULAR) {
-        let n = opts.chain_size();
+    if req.products.contains(crate::Products::SPECULAR) {
+        let n = req.chain_size;
         if !n.is_power_of_two() {
             return bad(format!(
                 "--profile babylon needs a power-of-two specular size (Babylon's .env reader refuses others), not {n}"
             ));
         }
         let levels = n.ilog2() as usize + 1;
-        if opts.specular_levels != 0 && opts.specular_levels != levels {
+        if req.specular_levels != 0 && req.specular_levels != levels {
             return bad(format!(
                 "--profile babylon needs the chain down to 1 px ({levels} levels for {n} px), not --levels {}",
-                opts.specular_levels
+                req.specular_levels
             ));
         }
     }

@@ -10,8 +10,8 @@
 //!   `<name>_skybox_...` as Bevy's own assets are named; RGB9E5 with zstd level 3 by default
 //!   (its `zstd_rust` feature inflates them). KTX2 only: Bevy reads no EXR cube.
 
+use super::Request;
 use super::{Container, CubeFile};
-use crate::bake::Options;
 use crate::encode::Precision;
 use crate::error::{Error, Result};
 use glam::Vec3;
@@ -39,8 +39,8 @@ pub fn engine_dir(w: glam::DVec3) -> glam::DVec3 {
 }
 
 /// KTX2 only (no EXR, no lat-long views).
-pub fn check(opts: &Options) -> Result<()> {
-    if opts.format != crate::OutputFormat::Ktx2 || opts.latlong {
+pub fn check(req: &Request) -> Result<()> {
+    if req.format != crate::OutputFormat::Ktx2 || req.latlong {
         return Err(Error::Option(
             "--profile bevy writes KTX2 only (Bevy loads no EXR cube): drop --format exr/both and --latlong".into(),
         ));
@@ -49,14 +49,16 @@ pub fn check(opts: &Options) -> Result<()> {
 }
 
 /// Bevy's file name of a cube product: `skybox`, `specular`, `diffuse` (irradiance), `sheen`.
-pub fn cube_file(product: &str, name: &str, opts: &Options) -> CubeFile {
+/// `encoding` is the texel precision and zstd level the files are written at.
+pub fn cube_file(product: &str, name: &str, encoding: (Precision, Option<i32>)) -> CubeFile {
+    let (precision, zstd) = encoding;
     let role = match product {
         "irradiance" => "diffuse",
         other => other,
     };
-    let zstd = if opts.zstd.is_some() { "_zstd" } else { "" };
+    let zstd = if zstd.is_some() { "_zstd" } else { "" };
     CubeFile {
-        name: format!("{name}_{role}_{}{zstd}.ktx2", opts.precision.name()),
+        name: format!("{name}_{role}_{}{zstd}.ktx2", precision.name()),
         container: Container::Ktx2,
         first_level_only: false,
         key_values: Vec::new(),

@@ -13,8 +13,8 @@
 //!   `<name>_ibl.ktx` key `sh` as cmgen writes them. Ours are the exact projection (not
 //!   windowed; Filament clamps the sum at 0).
 
+use super::Request;
 use super::{Container, CubeFile, ExtraFile};
-use crate::bake::Options;
 use crate::encode::Precision;
 use crate::error::{Error, Result};
 use crate::products::sh9::Sh9;
@@ -56,39 +56,39 @@ pub fn roughness(k: usize, levels: usize) -> f32 {
 }
 
 /// KTX1 in a format Filament's reader takes, no zstd, no chain level below 16 px.
-pub fn check(opts: &Options) -> Result<()> {
+pub fn check(req: &Request) -> Result<()> {
     let bad = |m: String| Err(Error::Option(m));
-    if opts.format != crate::OutputFormat::Ktx2 || opts.latlong {
+    if req.format != crate::OutputFormat::Ktx2 || req.latlong {
         return bad(
             "--profile filament writes KTX1 only, as cmgen: drop --format exr/both and --latlong"
                 .into(),
         );
     }
-    if crate::encode::ktx1::gl_format(opts.precision).is_none() {
+    if crate::encode::ktx1::gl_format(req.precision).is_none() {
         return bad(format!(
             "--profile filament writes KTX1 R11F_G11F_B10F (b10g11r11), RGB16F (half) or RGB32F (float32), not {}",
-            opts.precision.name()
+            req.precision.name()
         ));
     }
-    if opts.zstd.is_some() {
+    if req.zstd.is_some() {
         return bad(
             "--profile filament writes KTX1, which has no supercompression: drop --zstd".into(),
         );
     }
-    if opts.scene_plan.is_some() {
+    if req.scene_plan {
         return bad(
             "--profile filament does not take --scene (scene plans shape linear-roughness chains)"
                 .into(),
         );
     }
-    for (name, plan) in [
-        ("specular", opts.specular_plan()),
-        ("sheen", opts.sheen_plan()),
+    for (name, smallest) in [
+        ("specular", req.smallest_specular),
+        ("sheen", req.smallest_sheen),
     ] {
-        if let Some(last) = plan.last().filter(|l| l.size < SMALLEST_LEVEL) {
+        if let Some(last) = smallest.filter(|&size| size < SMALLEST_LEVEL) {
             return bad(format!(
                 "--profile filament needs every {name} level at least {SMALLEST_LEVEL} px (its shader's lod curve is fit to a 16-px smallest level); this chain ends at {} px: raise --size or lower --levels",
-                last.size
+                last
             ));
         }
     }

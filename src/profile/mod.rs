@@ -13,12 +13,37 @@ pub mod bevy;
 pub mod default;
 pub mod filament;
 
-use crate::bake::Options;
 use crate::encode::Precision;
 use crate::error::Result;
 use crate::products::sh9::Sh9;
 use glam::Vec3;
 use std::path::Path;
+
+/// What a profile checks of a bake's options: the parts its engine's reader constrains.
+/// The pipeline's `Options` makes one ([`crate::bake::Options::profile_request`]).
+#[derive(Clone, Debug)]
+pub struct Request {
+    /// The file formats written.
+    pub format: crate::OutputFormat,
+    /// Whether EXR lat-long views are written beside the cubes.
+    pub latlong: bool,
+    /// The texel precision.
+    pub precision: Precision,
+    /// The zstd level of KTX2 supercompression, if any.
+    pub zstd: Option<i32>,
+    /// Whether a scene plan shapes the chains.
+    pub scene_plan: bool,
+    /// The products baked.
+    pub products: crate::Products,
+    /// Face width of the specular chain's level 0.
+    pub chain_size: usize,
+    /// `--levels` as given (0: the profile's own length).
+    pub specular_levels: usize,
+    /// Face width of the smallest level the specular and the sheen plans hold.
+    pub smallest_specular: Option<usize>,
+    /// The same for the sheen chain.
+    pub smallest_sheen: Option<usize>,
+}
 
 /// An engine whose files a bake writes.
 #[derive(
@@ -157,20 +182,20 @@ impl Profile {
 
     /// Refuses, in one line that says what the engine needs, options whose files the engine
     /// cannot read.
-    pub fn check(self, opts: &Options) -> Result<()> {
+    pub fn check(self, req: &Request) -> Result<()> {
         match self {
             Profile::Default => Ok(()),
-            Profile::Bevy => bevy::check(opts),
-            Profile::Filament => filament::check(opts),
-            Profile::Babylon => babylon::check(opts),
+            Profile::Bevy => bevy::check(req),
+            Profile::Filament => filament::check(req),
+            Profile::Babylon => babylon::check(req),
         }
     }
 
-    /// The `<name>` in the engine's file names: `opts.name`, else the profile's choice
+    /// The `<name>` in the engine's file names: `name` (`--name`), else the profile's choice
     /// (Bevy: the input's file stem; Filament, as cmgen: the output directory's name).
-    pub fn base_name(self, opts: &Options, input: &Path, out_dir: &Path) -> String {
-        if let Some(n) = &opts.name {
-            return n.clone();
+    pub fn base_name(self, name: Option<&str>, input: &Path, out_dir: &Path) -> String {
+        if let Some(n) = name {
+            return n.to_string();
         }
         let stem = |p: &Path| {
             p.file_stem()
@@ -193,12 +218,12 @@ impl Profile {
         self,
         product: &str,
         name: &str,
-        opts: &Options,
+        encoding: (Precision, Option<i32>),
         sh: Option<&Sh9>,
     ) -> CubeFile {
         match self {
             Profile::Default => default::cube_file(product),
-            Profile::Bevy => bevy::cube_file(product, name, opts),
+            Profile::Bevy => bevy::cube_file(product, name, encoding),
             Profile::Filament => filament::cube_file(product, name, sh),
             Profile::Babylon => babylon::cube_file(product, name, sh),
         }
