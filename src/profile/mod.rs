@@ -39,9 +39,9 @@ pub struct Request {
     pub chain_size: usize,
     /// `--levels` as given (0: the profile's own length).
     pub specular_levels: usize,
-    /// Face width of the smallest level the specular and the sheen plans hold.
+    /// Face width of the specular plan's smallest level (`None`: an empty plan).
     pub smallest_specular: Option<usize>,
-    /// The same for the sheen chain.
+    /// Face width of the sheen plan's smallest level.
     pub smallest_sheen: Option<usize>,
 }
 
