@@ -151,7 +151,14 @@ fn filament_chain_is_256_to_16_px_on_filaments_roughness_curve_with_cmgens_files
     }
     // cmgen names the files after the --deploy directory.
     let ibl = ktx1::read(&std::fs::read(out.join("studio_env_ibl.ktx")).unwrap()).unwrap();
-    assert_eq!(ibl.gl[3], 0x8C3A, "R11F_G11F_B10F");
+    // R11F_G11F_B10F in cmgen's header form (glType and glBaseInternalFormat 0x8C3A,
+    // glTypeSize 1): Filament's web build aborts making a texture from the KTX1
+    // specification's form (docs/engines.md, `cargo xtask renders`).
+    assert_eq!(
+        ibl.gl,
+        [0x8C3A, 1, 0x1907, 0x8C3A, 0x8C3A],
+        "R11F_G11F_B10F as cmgen writes it"
+    );
     assert_eq!((ibl.faces, ibl.levels.len(), ibl.width), (6, 5, 256));
     let sky = ktx1::read(&std::fs::read(out.join("studio_env_skybox.ktx")).unwrap()).unwrap();
     assert_eq!(sky.levels.len(), 1);
