@@ -117,18 +117,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let work = root().join("target/browser-check");
     let _ = std::fs::remove_dir_all(&work);
     // The default profile, and Babylon's, whose chain the viewer reads at Babylon's log2 lod.
-    let (mut worst_mean, mut worst_far, mut spheres) = (0.0f64, 0.0f64, 0);
-    for profile in [iblbake::Profile::Default, iblbake::Profile::Babylon] {
-        let (m, f, n) = check_profile(&exe, &work, profile)?;
-        worst_mean = worst_mean.max(m);
-        worst_far = worst_far.max(f);
-        spheres += n;
+    for (profile, bound) in [
+        (iblbake::Profile::Default, MEAN_LEVELS),
+        (iblbake::Profile::Babylon, MEAN_LEVELS_BABYLON),
+    ] {
+        let (worst_mean, worst_far, spheres) = check_profile(&exe, &work, profile)?;
+        println!(
+            "browser: {exe} (SwiftShader WebGL2) loaded the viewer of a {profile:?} bake with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {bound}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.1} %)",
+            100.0 * worst_far,
+            100.0 * FAR_SHARE
+        );
     }
-    println!(
-        "browser: {exe} (SwiftShader WebGL2) loaded the viewer of a default and a Babylon bake with no error; {spheres} spheres within {worst_mean:.3} levels of the CPU render on average (bound {MEAN_LEVELS}, Babylon's {MEAN_LEVELS_BABYLON}), at most {:.2} % of a sphere's pixels more than 8 levels apart (bound {:.1} %)",
-        100.0 * worst_far,
-        100.0 * FAR_SHARE
-    );
     Ok(())
 }
 
