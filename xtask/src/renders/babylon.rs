@@ -29,7 +29,7 @@
 //! are supersampled `SS x SS`: routes (a) and (b) rendered that much larger and box-averaged,
 //! the truth at the same sub-pixels on the analytic sphere.
 
-use super::common::{floats, lum, median, save_png, write_hdr, Sums};
+use super::common::{lum, median, save_png, write_hdr, Grid, Page, Sums, CELL, COLUMNS, SPACING};
 use crate::root;
 use glam::Vec3;
 use iblbake::cube::{Cube, SeamlessChain};
@@ -39,13 +39,8 @@ use iblbake::profile::babylon;
 use rayon::prelude::*;
 use std::path::Path;
 
-/// Pixels per sphere cell.
-const CELL: usize = 64;
 /// environmentIntensity: keeps the clamped sun (255 in RGBD) well inside float range.
 const EXPOSURE: f32 = 0.1;
-const COLUMNS: usize = 11;
-/// Sphere centres' spacing in world units (the page's `SPACING`).
-const SPACING: f32 = 2.5;
 /// A row of spheres: its name, Babylon's `metallic` and `metallicF0Factor`, and its linear
 /// albedo.
 struct Row {
@@ -132,12 +127,12 @@ struct Image {
 /// takes its own sixteenth of the brute force's quadrature, as the contact sheet does).
 const SS: usize = 4;
 
+/// The page's grid of spheres.
+const GRID: Grid = Grid { rows: ROWS.len() };
+
 /// The sphere (row, column) a pixel shaded at `p` belongs to.
 fn sphere_of(p: Vec3) -> Option<(usize, usize)> {
-    let col = (p.x / SPACING).round();
-    let row = (-p.y / SPACING).round();
-    ((0.0..COLUMNS as f32).contains(&col) && (0.0..ROWS.len() as f32).contains(&row))
-        .then_some((row as usize, col as usize))
+    GRID.sphere_of(p.x, p.y)
 }
 
 /// Renders the grid in Babylon from `file` (`route`: "env" for a `.env`, "hdr" for Babylon's
@@ -186,46 +181,21 @@ fn render(
         3_600_000,
         &["--allow-file-access-from-files", "--dump-dom"],
     )?;
-    let dom = String::from_utf8_lossy(&dom);
-    let text = dom
-        .split("<pre id=\"out\">")
-        .nth(1)
-        .and_then(|s| s.split("</pre>").next())
-        .ok_or("the render page wrote no #out")?;
-    if !text.starts_with('{') {
-        return Err(format!(
-            "Babylon's render of {tag} failed: {}",
-            text.chars().take(300).collect::<String>()
-        ));
-    }
-    let j: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let e = |k: usize| j["eye"][k].as_f64().unwrap_or(0.0) as f32;
-    let images = &j["images"];
+    let page = Page::read(&dom, "Babylon", tag)?;
     let img = Image {
-        width: j["width"].as_u64().unwrap_or(0) as usize,
-        height: j["height"].as_u64().unwrap_or(0) as usize,
-        eye: Vec3::new(e(0), e(1), e(2)),
-        shaded: floats(&images["shaded"])?,
-        normal: floats(&images["normal"])?,
-        position: floats(&images["position"])?,
-        brdf: floats(&images["brdf"])?,
+        width: page.width,
+        height: page.height,
+        eye: page.eye,
+        shaded: page.image("shaded")?,
+        normal: page.image("normal")?,
+        position: page.image("position")?,
+        brdf: page.image("brdf")?,
         shaded_ss: if ss > 1 {
-            Some(floats(&images["shadedss"])?)
+            Some(page.image("shadedss")?)
         } else {
             None
         },
     };
-    let n = img.width * img.height;
-    if n == 0
-        || [&img.shaded, &img.normal, &img.position, &img.brdf]
-            .iter()
-            .chain(img.shaded_ss.as_ref().iter())
-            .any(|v| v.len() != n)
-    {
-        return Err(format!(
-            "Babylon's render of {tag} has images of the wrong size"
-        ));
-    }
     Ok(img)
 }
 
@@ -334,70 +304,29 @@ fn truth_render(
         .collect()
 }
 
-/// Where pixel `(0, 0)`'s corner lies in Babylon's world (x, y; render targets are read
-/// bottom row first, so y grows upwards), and a pixel's width in world units: the
-/// orthographic camera the page sets up, centred on the grid.
-fn grid_origin(img: &Image) -> (f32, f32, f32) {
-    let px = SPACING / CELL as f32;
-    let (cx, cy) = (
-        (COLUMNS - 1) as f32 * SPACING / 2.0,
-        -((ROWS.len() - 1) as f32) * SPACING / 2.0,
-    );
-    (
-        cx - img.width as f32 * px / 2.0,
-        cy - img.height as f32 * px / 2.0,
-        px,
-    )
-}
-
 /// Per sphere: the mean luminance over its cell of the supersampled truth, from `SS x SS`
 /// sub-pixels a pixel placed on the analytic sphere (orthographic camera, as the page sets
 /// it up), where Babylon's direction `d` shows the source's `world(d)`.
 fn truth_means_ss(img: &Image, source: &Source, world: impl Fn(Vec3) -> Vec3 + Sync) -> Vec<f64> {
-    let (x0, y0, px) = grid_origin(img);
-    let subs = SS * SS;
-    let sums: Vec<(usize, f64)> = (0..img.width * img.height * subs)
-        .into_par_iter()
-        .filter_map(|q| {
-            let (i, s) = (q / subs, q % subs);
-            // Render targets are read bottom row first: y grows upwards.
-            let (x, y) = ((i % img.width) as f32, (i / img.width) as f32);
-            let wx = x0 + (x + ((s % SS) as f32 + 0.5) / SS as f32) * px;
-            let wy = y0 + (y + ((s / SS) as f32 + 0.5) / SS as f32) * px;
-            let (row, col) = sphere_of(Vec3::new(wx, wy, 0.0))?;
-            let (dx, dy) = (wx - col as f32 * SPACING, wy + row as f32 * SPACING);
-            let d2 = dx * dx + dy * dy;
-            if d2 >= 1.0 {
-                return Some((row * COLUMNS + col, 0.0));
-            }
-            let n = Vec3::new(dx, dy, -(1.0 - d2).sqrt());
+    GRID.supersampled_means(
+        (img.width, img.height),
+        SS,
+        |row, col, (dx, dy), s, subs| {
+            // Babylon's camera looks along +z: the visible half is z < 0.
+            let n = Vec3::new(dx, dy, -(1.0 - dx * dx - dy * dy).sqrt());
             let p = Vec3::new(col as f32 * SPACING, -(row as f32) * SPACING, 0.0) + n;
             let v = (img.eye - p).normalize();
-            let c = truth_at(source, row, col, n, v, &world, s, subs);
-            Some((row * COLUMNS + col, lum(c)))
-        })
-        .collect();
-    let mut out = vec![0.0; ROWS.len() * COLUMNS];
-    for (k, v) in sums {
-        out[k] += v / subs as f64;
-    }
-    out
+            lum(truth_at(source, row, col, n, v, &world, s, subs))
+        },
+    )
 }
 
 /// Per sphere: the mean luminance over its cell of `img`'s supersampled shaded image.
 fn means_ss(img: &Image) -> Vec<f64> {
-    let mut out = vec![0.0; ROWS.len() * COLUMNS];
-    let Some(ss) = &img.shaded_ss else {
-        return out;
-    };
-    let (x0, y0, px) = grid_origin(img);
-    for (i, c) in ss.iter().enumerate() {
-        let (x, y) = ((i % img.width) as f32 + 0.5, (i / img.width) as f32 + 0.5);
-        if let Some((row, col)) = sphere_of(Vec3::new(x0 + x * px, y0 + y * px, 0.0)) {
-            out[row * COLUMNS + col] += lum([c[0], c[1], c[2]]);
-        }
+    match &img.shaded_ss {
+        Some(ss) => GRID.cell_means(img.width, img.height, ss),
+        None => vec![0.0; ROWS.len() * COLUMNS],
     }
-    out
 }
 
 /// The eight turns about +Y by multiples of 90 degrees, with and without a mirror in x:

@@ -27,7 +27,7 @@
 //!   F0 = 1, the two cancel: its spheres are the chain alone);
 //! - the diffuse `base (1 - metallic) max(SH(n), 0) (1 - E)`.
 
-use super::common::{floats, lum, median, save_png, Sums};
+use super::common::{lum, median, save_png, Grid, Page, Sums, CELL, COLUMNS, SPACING};
 use crate::root;
 use glam::Vec3;
 use iblbake::cube::{Cube, SeamlessChain};
@@ -36,13 +36,8 @@ use iblbake::profile::filament;
 use rayon::prelude::*;
 use std::path::Path;
 
-/// Pixels per sphere cell.
-const CELL: usize = 64;
 /// The IndirectLight's intensity: keeps the sun's mirror image well inside float range.
 const EXPOSURE: f32 = 0.1;
-const COLUMNS: usize = 11;
-/// Sphere centres' spacing in world units.
-const SPACING: f32 = 2.5;
 /// Sub-pixels a side of the supersampled render the truth is compared with.
 const SS: usize = 4;
 /// The direction to the eye at every pixel: Filament's shaders take an orthographic camera's
@@ -121,24 +116,8 @@ struct Image {
     shaded_ss: Option<Vec<[f32; 4]>>,
 }
 
-/// The sphere (row, column) whose cell holds world point `(x, y)`.
-fn sphere_of(x: f32, y: f32) -> Option<(usize, usize)> {
-    let col = (x / SPACING).round();
-    let row = (-y / SPACING).round();
-    ((0.0..COLUMNS as f32).contains(&col) && (0.0..ROWS.len() as f32).contains(&row))
-        .then_some((row as usize, col as usize))
-}
-
-/// Where pixel `(0, 0)`'s corner lies in the world (x, y; render targets are read bottom row
-/// first), and a pixel's width: the orthographic camera the page sets up.
-fn grid_origin(w: usize, h: usize) -> (f32, f32, f32) {
-    let px = SPACING / CELL as f32;
-    let (cx, cy) = (
-        (COLUMNS - 1) as f32 * SPACING / 2.0,
-        -((ROWS.len() - 1) as f32) * SPACING / 2.0,
-    );
-    (cx - w as f32 * px / 2.0, cy - h as f32 * px / 2.0, px)
-}
+/// The page's grid of spheres.
+const GRID: Grid = Grid { rows: ROWS.len() };
 
 /// Pixel `i` of `img`, when a sphere was drawn there: its (row, column), the normal it was
 /// shaded with, and the point on the unit sphere there.
@@ -148,9 +127,9 @@ fn sphere_pixel(img: &Image, i: usize) -> Option<(usize, usize, Vec3, Vec3)> {
         return None;
     }
     let n = (Vec3::new(c[0], c[1], c[2]) * 2.0 - Vec3::ONE).normalize();
-    let (x0, y0, px) = grid_origin(img.width, img.height);
+    let (x0, y0, px) = GRID.origin(img.width, img.height);
     let (x, y) = ((i % img.width) as f32 + 0.5, (i / img.width) as f32 + 0.5);
-    let (row, col) = sphere_of(x0 + x * px, y0 + y * px)?;
+    let (row, col) = GRID.sphere_of(x0 + x * px, y0 + y * px)?;
     let centre = Vec3::new(col as f32 * SPACING, -(row as f32) * SPACING, 0.0);
     Some((row, col, n, centre + n))
 }
@@ -345,47 +324,23 @@ fn truth_render(img: &Image, source: &Source) -> Vec<[f32; 3]> {
 /// Per sphere: the mean luminance over its cell of the supersampled truth, `SS x SS`
 /// sub-pixels a pixel on the analytic sphere.
 fn truth_means_ss(img: &Image, source: &Source) -> Vec<f64> {
-    let (x0, y0, px) = grid_origin(img.width, img.height);
-    let subs = SS * SS;
-    let sums: Vec<(usize, f64)> = (0..img.width * img.height * subs)
-        .into_par_iter()
-        .filter_map(|q| {
-            let (i, s) = (q / subs, q % subs);
-            let (x, y) = ((i % img.width) as f32, (i / img.width) as f32);
-            let wx = x0 + (x + ((s % SS) as f32 + 0.5) / SS as f32) * px;
-            let wy = y0 + (y + ((s / SS) as f32 + 0.5) / SS as f32) * px;
-            let (row, col) = sphere_of(wx, wy)?;
-            let (dx, dy) = (wx - col as f32 * SPACING, wy + row as f32 * SPACING);
-            let d2 = dx * dx + dy * dy;
-            if d2 >= 1.0 {
-                return Some((row * COLUMNS + col, 0.0));
-            }
-            let n = Vec3::new(dx, dy, (1.0 - d2).sqrt());
-            let c = truth_at(source, row, col, n, VIEW, s, subs);
-            Some((row * COLUMNS + col, lum(c)))
-        })
-        .collect();
-    let mut out = vec![0.0; ROWS.len() * COLUMNS];
-    for (k, v) in sums {
-        out[k] += v / subs as f64;
-    }
-    out
+    GRID.supersampled_means(
+        (img.width, img.height),
+        SS,
+        |row, col, (dx, dy), s, subs| {
+            // Filament's camera looks along -z: the visible half is z > 0.
+            let n = Vec3::new(dx, dy, (1.0 - dx * dx - dy * dy).sqrt());
+            lum(truth_at(source, row, col, n, VIEW, s, subs))
+        },
+    )
 }
 
 /// Per sphere: the mean luminance over its cell of the supersampled render.
 fn means_ss(img: &Image) -> Vec<f64> {
-    let mut out = vec![0.0; ROWS.len() * COLUMNS];
-    let Some(ss) = &img.shaded_ss else {
-        return out;
-    };
-    let (x0, y0, px) = grid_origin(img.width, img.height);
-    for (i, c) in ss.iter().enumerate() {
-        let (x, y) = ((i % img.width) as f32 + 0.5, (i / img.width) as f32 + 0.5);
-        if let Some((row, col)) = sphere_of(x0 + x * px, y0 + y * px) {
-            out[row * COLUMNS + col] += lum([c[0], c[1], c[2]]);
-        }
+    match &img.shaded_ss {
+        Some(ss) => GRID.cell_means(img.width, img.height, ss),
+        None => vec![0.0; ROWS.len() * COLUMNS],
     }
-    out
 }
 
 /// Renders the grid in Filament from the KTX1 chain `ibl` and the SH `sh`.
@@ -420,50 +375,19 @@ fn render(
     let html = work.join(format!("{tag}.html"));
     std::fs::write(&html, page).map_err(|e| e.to_string())?;
     let dom = crate::browser::headless_url(exe, &server.url(&html), 3_600_000, &["--dump-dom"])?;
-    let dom = String::from_utf8_lossy(&dom);
-    let text = dom
-        .split("<pre id=\"out\">")
-        .nth(1)
-        .and_then(|s| s.split("</pre>").next())
-        .ok_or("the render page wrote no #out")?;
-    if !text.starts_with('{') {
-        return Err(format!(
-            "Filament's render of {tag} failed: {}",
-            text.chars()
-                .rev()
-                .take(1500)
-                .collect::<Vec<_>>()
-                .into_iter()
-                .rev()
-                .collect::<String>()
-        ));
-    }
-    let j: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let e = |k: usize| j["eye"][k].as_f64().unwrap_or(0.0) as f32;
-    let images = &j["images"];
+    let page = Page::read(&dom, "Filament", tag)?;
     let img = Image {
-        width: j["width"].as_u64().unwrap_or(0) as usize,
-        height: j["height"].as_u64().unwrap_or(0) as usize,
-        eye: Vec3::new(e(0), e(1), e(2)),
-        shaded: floats(&images["shaded"])?,
-        normal: floats(&images["normal"])?,
+        width: page.width,
+        height: page.height,
+        eye: page.eye,
+        shaded: page.image("shaded")?,
+        normal: page.image("normal")?,
         shaded_ss: if ss > 1 {
-            Some(floats(&images["shadedss"])?)
+            Some(page.image("shadedss")?)
         } else {
             None
         },
     };
-    let n = img.width * img.height;
-    if n == 0
-        || [&img.shaded, &img.normal]
-            .iter()
-            .chain(img.shaded_ss.as_ref().iter())
-            .any(|v| v.len() != n)
-    {
-        return Err(format!(
-            "Filament's render of {tag} has images of the wrong size"
-        ));
-    }
     Ok(img)
 }
 
