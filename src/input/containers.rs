@@ -45,6 +45,18 @@ pub fn ktx2_cube_levels(bytes: &[u8], max_levels: usize) -> Result<Vec<Cube>, St
         .collect()
 }
 
+/// Every level of a KTX1 cube as iblbake writes one (R11F_G11F_B10F, RGB16F or RGB32F), in
+/// the file's frame.
+pub fn ktx1_cube_levels(bytes: &[u8]) -> Result<Vec<Cube>, String> {
+    let k = encode::ktx1::read(bytes)?;
+    if k.faces != 6 || k.levels.is_empty() {
+        return Err("is not a cube as iblbake writes one".into());
+    }
+    (0..k.levels.len())
+        .map(|l| cube_of((k.width as usize >> l).max(1), 3, &k.level_rgb(l)?))
+        .collect()
+}
+
 /// Level 0 of a KTX2 cube.
 pub fn ktx2_cube(bytes: &[u8]) -> Result<(Cube, String), String> {
     let cube = ktx2_cube_levels(bytes, 1)?.remove(0);

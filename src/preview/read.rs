@@ -120,16 +120,7 @@ impl Products {
             let levels = if container == "env" {
                 crate::encode::env::decode_chain(&bytes).map(|(_, chain)| chain)
             } else if container == "ktx1" {
-                let k = crate::encode::ktx1::read(&bytes).map_err(|e| bad(&path, e))?;
-                if k.faces != 6 || k.levels.is_empty() {
-                    return Err(bad(&path, "is not a cube as iblbake writes one".into()));
-                }
-                (0..k.levels.len())
-                    .map(|l| {
-                        let n = (k.width as usize >> l).max(1);
-                        crate::input::containers::cube_of(n, 3, &k.level_rgb(l)?)
-                    })
-                    .collect::<std::result::Result<Vec<_>, _>>()
+                crate::input::containers::ktx1_cube_levels(&bytes)
             } else {
                 crate::input::containers::ktx2_cube_levels(&bytes, usize::MAX)
             }

@@ -180,15 +180,15 @@ impl Drop for Server {
 }
 
 /// `sh.txt`'s nine RGB coefficients, in order.
-fn read_sh(path: &Path) -> Result<[[f32; 3]; 9], String> {
+fn read_sh(path: &Path) -> Result<[[f64; 3]; 9], String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut sh = [[0.0f32; 3]; 9];
+    let mut sh = [[0.0f64; 3]; 9];
     let mut k = 0;
     for line in text.lines() {
         let Some(inner) = line.split('(').nth(1).and_then(|s| s.split(')').next()) else {
             continue;
         };
-        let v: Vec<f32> = inner
+        let v: Vec<f64> = inner
             .split(',')
             .filter_map(|x| x.trim().parse().ok())
             .collect();
@@ -201,22 +201,6 @@ fn read_sh(path: &Path) -> Result<[[f32; 3]; 9], String> {
         return Err(format!("{}: {k} coefficients, not 9", path.display()));
     }
     Ok(sh)
-}
-
-/// Filament's `Irradiance_SphericalHarmonics` at unit normal `n`, before its clamp at 0.
-fn sh_eval(sh: &[[f32; 3]; 9], n: Vec3) -> [f32; 3] {
-    let b = [
-        1.0,
-        n.y,
-        n.z,
-        n.x,
-        n.y * n.x,
-        n.y * n.z,
-        3.0 * n.z * n.z - 1.0,
-        n.z * n.x,
-        n.x * n.x - n.y * n.y,
-    ];
-    std::array::from_fn(|c| (0..9).map(|i| sh[i][c] * b[i]).sum())
 }
 
 /// Bilinear lookup of the LUT `(A, B)` at `(n.v, r)`, texel centres at `(i + 0.5) / w`.
@@ -240,7 +224,7 @@ struct Files {
     chain: SeamlessChain,
     levels: usize,
     lut: iblbake::products::lut::Lut,
-    sh: [[f32; 3]; 9],
+    sh: [[f64; 3]; 9],
 }
 
 /// Per pixel of `img`: Filament's lookup of the bake on the CPU (zero off the spheres).
@@ -262,11 +246,12 @@ fn cpu_render(img: &Image, f: &Files) -> Vec<[f32; 3]> {
             let lod = (f.levels - 1) as f32 * r * (2.0 - r);
             let rad = f.chain.sample(filament::world_dir(dir), lod);
             let [a, b] = lut_at(&f.lut, nv, r);
-            let irr = sh_eval(&f.sh, n);
+            // Filament's Irradiance_SphericalHarmonics, clamped at 0.
+            let irr = filament::evaluate_prescaled(&f.sh, n.as_dvec3());
             std::array::from_fn(|c| {
                 let e = b + f0[c] * a;
                 let compensation = 1.0 + f0[c] * (1.0 / (a + b).max(1e-6) - 1.0);
-                (rad[c] * e * compensation + diffuse[c] * irr[c].max(0.0) * (1.0 - e)) * EXPOSURE
+                (rad[c] * e * compensation + diffuse[c] * irr[c] as f32 * (1.0 - e)) * EXPOSURE
             })
         })
         .collect()
@@ -349,7 +334,7 @@ fn render(
     server: &Server,
     work: &Path,
     ibl: &Path,
-    sh: &[[f32; 3]; 9],
+    sh: &[[f64; 3]; 9],
     tag: &str,
     ss: usize,
 ) -> Result<Image, String> {
@@ -394,13 +379,8 @@ fn render(
 /// The KTX1 chain at `path` in its file's frame, as `Cube`s.
 fn read_ktx1(path: &Path) -> Result<Vec<Cube>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let k = iblbake::encode::ktx1::read(&bytes)?;
-    (0..k.levels.len())
-        .map(|l| {
-            let n = (k.width as usize >> l).max(1);
-            iblbake::input::containers::cube_of(n, 3, &k.level_rgb(l)?)
-        })
-        .collect()
+    iblbake::input::containers::ktx1_cube_levels(&bytes)
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The same chain with `C'(s) = C(turn(s))`, written as a half-float KTX1.
